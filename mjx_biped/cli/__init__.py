@@ -1,0 +1,1 @@
+"""The `mjx-biped` command: one module per subcommand, discovered by name."""

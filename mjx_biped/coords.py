@@ -1,0 +1,88 @@
+"""Seed coordinates and how seed torques act on the MJX model.
+
+The seed state is the 12-vector
+    x = [ankle_l, knee_l, hip_l, ankle_r, knee_r, hip_r, and the same 6 rates]
+with (all angles in radians, positive = rotation about +y, i.e. tipping forward):
+    ankle = absolute calf angle from vertical = pitch + hip + knee  (0 standing;
+            the seed's "90 degrees" is the calf perpendicular to the ground)
+    knee  = calf angle relative to the thigh
+    hip   = thigh angle relative to the torso
+The seed torque vector u has the same order [ankle_l, knee_l, hip_l, ankle_r, knee_r, hip_r].
+Knee and hip torques drive the hinge motors; an ankle torque acts on the calf about +y
+with its reaction in the ground, only while that foot is on the ground, clipped to the limit.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+from mujoco import mjx
+
+from mjx_biped.model import Biped
+
+SEED_NAMES = ("ankle_l", "knee_l", "hip_l", "ankle_r", "knee_r", "hip_r")
+STATE_NAMES = SEED_NAMES + tuple(f"d{n}" for n in SEED_NAMES)
+# Rows of the 6x7 map from qpos [x, z, pitch, hip_l, knee_l, hip_r, knee_r] to seed angles.
+_SEED_FROM_QPOS = jnp.array(
+    [
+        [0, 0, 1, 1, 1, 0, 0],  # ankle_l = pitch + hip_l + knee_l
+        [0, 0, 0, 0, 1, 0, 0],  # knee_l
+        [0, 0, 0, 1, 0, 0, 0],  # hip_l
+        [0, 0, 1, 0, 0, 1, 1],  # ankle_r
+        [0, 0, 0, 0, 0, 0, 1],  # knee_r
+        [0, 0, 0, 0, 0, 1, 0],  # hip_r
+    ],
+    dtype=jnp.float32,
+)
+
+
+def seed_angles(qpos: jnp.ndarray) -> jnp.ndarray:
+    """The 6 seed angles from a qpos vector (or a batch of them on the last axis)."""
+    return qpos @ _SEED_FROM_QPOS.T.astype(qpos.dtype)
+
+
+def seed_state(data: mjx.Data) -> jnp.ndarray:
+    """The seed's 12-vector (angles then rates) of an MJX (or native) state."""
+    return jnp.concatenate([seed_angles(data.qpos), seed_angles(data.qvel)], axis=-1)
+
+
+def seed_from_qpos_matrix() -> jnp.ndarray:
+    """The linear map (6x7) from qpos to seed angles; qvel maps the same way."""
+    return _SEED_FROM_QPOS
+
+
+def foot_heights(biped: Biped, data: mjx.Data) -> jnp.ndarray:
+    """Height of each foot sphere's bottom above the floor, [left, right]."""
+    ankles = data.site_xpos[jnp.array(biped.ankle_sites), 2]
+    return ankles - biped.config.foot_radius
+
+
+def foot_contacts(biped: Biped, data: mjx.Data) -> jnp.ndarray:
+    """Boolean [left, right]: is that foot on the ground."""
+    return foot_heights(biped, data) <= biped.config.contact_height
+
+
+def ankle_torques(biped: Biped, u: jnp.ndarray, contacts: jnp.ndarray) -> jnp.ndarray:
+    """The ankle torques [left, right] that actually act: clipped, and zero in swing."""
+    limit = biped.config.ankle_max
+    tau = jnp.clip(u[jnp.array([0, 3])], -limit, limit)
+    if biped.config.stance_only_ankle:
+        tau = jnp.where(contacts, tau, 0.0)
+    return tau
+
+
+def apply_torques(
+    biped: Biped, data: mjx.Data, u: jnp.ndarray, contacts: jnp.ndarray, push: jnp.ndarray
+) -> tuple[mjx.Data, jnp.ndarray]:
+    """Write seed torques `u` (6,) and a horizontal torso force `push` into `data`.
+
+    Returns the new data and the 6 torques that act (ankles clipped/zeroed).
+    """
+    ankles = ankle_torques(biped, u, contacts)
+    # motors are ordered hip_l, knee_l, hip_r, knee_r
+    ctrl = u[jnp.array([2, 1, 5, 4])]
+    xfrc = jnp.zeros_like(data.xfrc_applied)
+    xfrc = xfrc.at[biped.calves[0], 4].set(ankles[0])
+    xfrc = xfrc.at[biped.calves[1], 4].set(ankles[1])
+    xfrc = xfrc.at[biped.torso, 0].set(push)
+    acting = u.at[0].set(ankles[0]).at[3].set(ankles[1])
+    return data.replace(ctrl=ctrl, xfrc_applied=xfrc), acting

@@ -1,0 +1,269 @@
+"""Batched episodes: one controller per episode rolled for T seconds with `lax.scan`.
+
+`rollout(biped, controllers, pushes, cfg)` vmaps `episode` over a leading population axis
+and is the one jitted entry point. A fallen or diverged (NaN) episode keeps a frozen,
+finite state and stops accumulating metrics: "fallen at that step", never an exception.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+from mujoco import mjx
+
+from mjx_biped import controllers as ctl
+from mjx_biped.coords import apply_torques, foot_contacts, seed_state
+from mjx_biped.disturbance import Push
+from mjx_biped.errors import ConfigError
+from mjx_biped.model import Biped
+from mjx_biped.struct import pytree
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeConfig:
+    """Static episode options (part of the jit cache key)."""
+
+    duration: float = 3.0  # seconds
+    record_every: int = 0  # steps between trajectory frames; 0 = no trajectory
+    min_hip_height: float = 0.45  # m: hip lower than this is a fall
+    max_pitch: float = 1.0  # rad: torso pitched further is a fall
+    min_body_height: float = 0.03  # m: a knee, hip or head this low is on the ground
+    settle_angle: float = 0.01  # rad: "settled" when every angle is this close to standing
+    settle_rate: float = 0.05  # rad/s: ... and every rate this small
+    min_step_length: float = 0.05  # m: a touchdown this far ahead of the other foot is a step
+    swing_clearance: float = 0.02  # m: the walking cost's swing-foot clearance
+    target_speed: float = 1.0  # m/s: the walking cost's forward speed
+    unroll: int = 1  # lax.scan unroll of the inner time loop
+
+    def __post_init__(self) -> None:
+        if not (self.duration > 0 and self.duration < 1e4):
+            raise ConfigError(f"episode.duration: must be > 0 seconds, got {self.duration!r}")
+        if self.record_every < 0:
+            raise ConfigError(f"episode.record_every: must be >= 0, got {self.record_every}")
+        if self.unroll < 1:
+            raise ConfigError(f"episode.unroll: must be >= 1, got {self.unroll}")
+
+    def n_steps(self, timestep: float) -> int:
+        return max(1, round(self.duration / timestep))
+
+
+@pytree
+class Metrics:
+    """Per-episode results; sums are time integrals (x dt) over the steps alive."""
+
+    alive: jnp.ndarray  # still standing at the end
+    fall_time: jnp.ndarray  # s; the duration if it never fell
+    diverged: jnp.ndarray  # the simulation produced a non-finite state
+    time_alive: jnp.ndarray  # s standing (= fall_time)
+    torque_sq: jnp.ndarray  # (6,) integral of torque^2
+    torque_peak: jnp.ndarray  # (6,) max |torque|
+    pose_err_sq: jnp.ndarray  # integral of |angles - standing|^2
+    vel_sq: jnp.ndarray  # integral of |rates|^2
+    pitch_rate_sq: jnp.ndarray  # integral of torso pitch rate^2
+    speed_err_sq: jnp.ndarray  # integral of (target_speed - com vx)^2
+    swing_clear_sq: jnp.ndarray  # integral of swing-foot clearance shortfall^2
+    contact_time: jnp.ndarray  # (2,) s each foot on the ground
+    touchdowns: jnp.ndarray  # (2,) int
+    steps: jnp.ndarray  # int: touchdowns ahead of the other foot
+    com0: jnp.ndarray  # (2,) COM x, z at the start
+    com: jnp.ndarray  # (2,) COM x, z at the end (or at the fall)
+    com_max_dev: jnp.ndarray  # max |COM x - COM x at start|
+    com_path: jnp.ndarray  # COM x path length
+    foot_slip: jnp.ndarray  # max horizontal drift of a foot while it stays on the ground
+    last_unsettled: jnp.ndarray  # last time the pose was not settled
+    final_state: jnp.ndarray  # (12,) seed state at the end (or at the fall)
+
+    @property
+    def distance(self) -> jnp.ndarray:
+        return self.com[..., 0] - self.com0[..., 0]
+
+
+@pytree
+class Trajectory:
+    """Decimated frames (F, ...) of an episode: frame 0 is the initial state."""
+
+    time: jnp.ndarray
+    qpos: jnp.ndarray  # (F, 7)
+    qvel: jnp.ndarray  # (F, 7)
+    state: jnp.ndarray  # (F, 12) seed state
+    torque: jnp.ndarray  # (F, 6) torques acting (last step of the frame)
+    contacts: jnp.ndarray  # (F, 2)
+    com: jnp.ndarray  # (F, 2)
+    alive: jnp.ndarray  # (F,)
+    stage: jnp.ndarray  # (F,)
+
+
+@pytree
+class _Carry:
+    data: mjx.Data
+    cstate: ctl.ControllerState
+    m: Metrics
+    prev_contact: jnp.ndarray
+    anchor: jnp.ndarray  # (2,) foot x where it last touched down
+    prev_com_x: jnp.ndarray
+    torque: jnp.ndarray
+
+
+def initial_data(biped: Biped, qpos: jnp.ndarray | None = None, qvel: jnp.ndarray | None = None) -> mjx.Data:
+    """MJX data at a pose (default standing), with positions computed."""
+    d = mjx.make_data(biped.mx)
+    if qpos is not None:
+        d = d.replace(qpos=jnp.asarray(qpos, d.qpos.dtype))
+    if qvel is not None:
+        d = d.replace(qvel=jnp.asarray(qvel, d.qvel.dtype))
+    return mjx.forward(biped.mx, d)
+
+
+def _com(data: mjx.Data) -> jnp.ndarray:
+    return data.subtree_com[1, jnp.array([0, 2])]
+
+
+def _fallen(biped: Biped, cfg: EpisodeConfig, d: mjx.Data) -> jnp.ndarray:
+    hip_z = d.site_xpos[biped.hip_site, 2]
+    lows = d.site_xpos[jnp.array((*biped.knee_sites, biped.hip_site, biped.head_site)), 2]
+    return (hip_z < cfg.min_hip_height) | (jnp.abs(d.qpos[2]) > cfg.max_pitch) | jnp.any(lows < cfg.min_body_height)
+
+
+def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, c: _Carry) -> _Carry:
+    dt = biped.config.timestep
+    d, m = c.data, c.m
+    t = d.time
+    x = seed_state(d)
+    contacts = foot_contacts(biped, d)
+    touchdown = contacts & ~c.prev_contact
+    u, cstate = ctl.act(ctrl, c.cstate, x, t, jnp.any(touchdown))
+    d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t))
+    d_new = mjx.step(biped.mx, d_in)
+
+    finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
+    # a diverged step keeps the last finite state, so nothing downstream sees NaN
+    d_new = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), d_new, d_in)
+    live = m.alive  # this step counts if the episode was alive when it began
+    fell = live & (~finite | _fallen(biped, cfg, d_new))
+
+    com = _com(d_new)
+    vx = (com[0] - c.prev_com_x) / dt
+    feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
+    heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius
+    anchor = jnp.where(touchdown, feet_x, c.anchor)
+    slip = jnp.max(jnp.where(contacts, jnp.abs(feet_x - anchor), 0.0))
+    ahead = feet_x - feet_x[::-1] > cfg.min_step_length
+    angles_err = jnp.max(jnp.abs(x[:6]))
+    unsettled = (angles_err > cfg.settle_angle) | (jnp.max(jnp.abs(x[6:])) > cfg.settle_rate)
+    w = jnp.where(live, dt, 0.0)
+    add = lambda a, b: a + jnp.where(live, b, jnp.zeros_like(b))  # noqa: E731
+
+    m = Metrics(
+        alive=m.alive & ~fell,
+        fall_time=jnp.where(fell, t + dt, m.fall_time),
+        diverged=m.diverged | (live & ~finite),
+        time_alive=m.time_alive + w,
+        torque_sq=m.torque_sq + w * acting**2,
+        torque_peak=jnp.where(live, jnp.maximum(m.torque_peak, jnp.abs(acting)), m.torque_peak),
+        pose_err_sq=m.pose_err_sq + w * jnp.sum(x[:6] ** 2),
+        vel_sq=m.vel_sq + w * jnp.sum(x[6:] ** 2),
+        pitch_rate_sq=m.pitch_rate_sq + w * d.qvel[2] ** 2,
+        speed_err_sq=m.speed_err_sq + w * (cfg.target_speed - vx) ** 2,
+        swing_clear_sq=m.swing_clear_sq
+        + w * jnp.sum(jnp.where(contacts, 0.0, jnp.minimum(heights - cfg.swing_clearance, 0.0) ** 2)),
+        contact_time=m.contact_time + w * contacts,
+        touchdowns=add(m.touchdowns, touchdown.astype(jnp.int32)),
+        steps=add(m.steps, jnp.sum(touchdown & ahead).astype(jnp.int32)),
+        com0=m.com0,
+        com=jnp.where(live, com, m.com),
+        com_max_dev=jnp.where(live, jnp.maximum(m.com_max_dev, jnp.abs(com[0] - m.com0[0])), m.com_max_dev),
+        com_path=m.com_path + jnp.where(live, jnp.abs(com[0] - c.prev_com_x), 0.0),
+        foot_slip=jnp.where(live, jnp.maximum(m.foot_slip, slip), m.foot_slip),
+        last_unsettled=jnp.where(live & unsettled, t + dt, m.last_unsettled),
+        final_state=jnp.where(live, seed_state(d_new), m.final_state),
+    )
+    return _Carry(d_new, cstate, m, contacts, anchor, com[0], acting)
+
+
+def _frame(biped: Biped, c: _Carry) -> Trajectory:
+    d = c.data
+    return Trajectory(
+        time=d.time,
+        qpos=d.qpos,
+        qvel=d.qvel,
+        state=seed_state(d),
+        torque=c.torque,
+        contacts=foot_contacts(biped, d),
+        com=_com(d),
+        alive=c.m.alive,
+        stage=c.cstate.stage,
+    )
+
+
+def episode(
+    biped: Biped,
+    ctrl: ctl.Controller,
+    pushes: Push,
+    cfg: EpisodeConfig,
+    qpos0: jnp.ndarray | None = None,
+    qvel0: jnp.ndarray | None = None,
+) -> tuple[Metrics, Trajectory | None]:
+    """Roll one controller for cfg.duration seconds; returns metrics and, if asked, frames."""
+    d = initial_data(biped, qpos0, qvel0)
+    x = seed_state(d)
+    com = _com(d)
+    f = jnp.float32
+    m = Metrics(
+        alive=jnp.bool_(True), fall_time=f(cfg.duration), diverged=jnp.bool_(False),
+        time_alive=f(0), torque_sq=jnp.zeros(6), torque_peak=jnp.zeros(6), pose_err_sq=f(0),
+        vel_sq=f(0), pitch_rate_sq=f(0), speed_err_sq=f(0), swing_clear_sq=f(0),
+        contact_time=jnp.zeros(2), touchdowns=jnp.zeros(2, jnp.int32), steps=jnp.int32(0),
+        com0=com, com=com, com_max_dev=f(0), com_path=f(0), foot_slip=f(0),
+        last_unsettled=f(0), final_state=x,
+    )  # fmt: skip
+    contacts = foot_contacts(biped, d)
+    c = _Carry(d, ctl.init_state(x, d.time), m, contacts, d.site_xpos[jnp.array(biped.ankle_sites), 0], com[0], jnp.zeros(6))
+    step = functools.partial(_step, biped, ctrl, pushes, cfg)
+
+    def run(c: _Carry, n: int) -> _Carry:
+        if n == 0:
+            return c
+        return jax.lax.scan(lambda c, _: (step(c), None), c, None, length=n, unroll=min(cfg.unroll, n))[0]
+
+    n = cfg.n_steps(biped.config.timestep)
+    if cfg.record_every == 0:
+        return run(c, n).m, None
+    k = cfg.record_every
+    first = _frame(biped, c)
+    c, frames = jax.lax.scan(lambda c, _: (lambda c2: (c2, _frame(biped, c2)))(run(c, k)), c, None, length=n // k)
+    c = run(c, n % k)
+    traj = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, frames)
+    return c.m, traj
+
+
+@functools.partial(jax.jit, static_argnames=("cfg",))
+def rollout(
+    biped: Biped,
+    ctrls: ctl.Controller,
+    pushes: Push,
+    cfg: EpisodeConfig,
+    qpos0: jnp.ndarray | None = None,
+    qvel0: jnp.ndarray | None = None,
+) -> tuple[Metrics, Trajectory | None]:
+    """`episode` vmapped over the leading axis of `ctrls` and `pushes` (same size B)."""
+    fn = lambda c, p, q, v: episode(biped, c, p, cfg, q, v)  # noqa: E731
+    axes = (0, 0, None if qpos0 is None else 0, None if qvel0 is None else 0)
+    return jax.vmap(fn, in_axes=axes)(ctrls, pushes, qpos0, qvel0)
+
+
+def broadcast(ctrls: ctl.Controller, pushes: Push) -> tuple[ctl.Controller, Push]:
+    """Give controllers and pushes the same leading batch size (either may be unbatched)."""
+    cb = ctrls.K.ndim == 4
+    pb = pushes.force.ndim == 2
+    b = max(ctrls.K.shape[0] if cb else 1, pushes.force.shape[0] if pb else 1)
+    if cb and pb and ctrls.K.shape[0] != pushes.force.shape[0]:
+        raise ConfigError(f"batch sizes differ: {ctrls.K.shape[0]} controllers, {pushes.force.shape[0]} pushes")
+    tile = lambda a: jnp.broadcast_to(a, (b,) + a.shape)  # noqa: E731
+    if not cb:
+        ctrls = jax.tree_util.tree_map(tile, ctrls)
+    if not pb:
+        pushes = jax.tree_util.tree_map(tile, pushes)
+    return ctrls, pushes
