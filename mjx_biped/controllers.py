@@ -132,8 +132,9 @@ def staged(
     return _build(parts, durations, ramps, switch, loop_to)
 
 
-def trajectory_pd(kp, kd, targets, durations, switch: str = "time", loop_to: int = -1,
-                  ramps=None, biases=None) -> Controller:
+def trajectory_pd(
+    kp, kd, targets, durations, switch: str = "time", loop_to: int = -1, ramps=None, biases=None
+) -> Controller:
     """PD through a list of target poses, each reached along a line over its stage.
 
     kp, kd: per stage (S, 6) or shared; targets: (S, 6); ramps default to the durations.

@@ -18,8 +18,10 @@ from mjx_biped import controllers as ctl
 from mjx_biped.coords import apply_torques, foot_contacts, seed_state
 from mjx_biped.disturbance import Push
 from mjx_biped.errors import ConfigError
-from mjx_biped.model import Biped
+from mjx_biped.model import TOTAL_MASS, Biped
 from mjx_biped.struct import pytree
+
+GRAVITY = 9.81
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,6 +67,8 @@ class Metrics:
     pitch_rate_sq: jnp.ndarray  # integral of torso pitch rate^2
     speed_err_sq: jnp.ndarray  # integral of (target_speed - com vx)^2
     swing_clear_sq: jnp.ndarray  # integral of swing-foot clearance shortfall^2
+    grf_h_sq: jnp.ndarray  # integral of horizontal ground force^2 (from COM acceleration)
+    grf_v_err_sq: jnp.ndarray  # integral of (vertical ground force - body weight)^2
     contact_time: jnp.ndarray  # (2,) s each foot on the ground
     touchdowns: jnp.ndarray  # (2,) int
     steps: jnp.ndarray  # int: touchdowns ahead of the other foot
@@ -103,7 +107,8 @@ class _Carry:
     m: Metrics
     prev_contact: jnp.ndarray
     anchor: jnp.ndarray  # (2,) foot x where it last touched down
-    prev_com_x: jnp.ndarray
+    prev_com: jnp.ndarray  # (2,)
+    prev_vel: jnp.ndarray  # (2,) COM velocity over the previous step
     torque: jnp.ndarray
 
 
@@ -145,7 +150,13 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     fell = live & (~finite | _fallen(biped, cfg, d_new))
 
     com = _com(d_new)
-    vx = (com[0] - c.prev_com_x) / dt
+    vel = (com - c.prev_com) / dt
+    vx = vel[0]
+    # ground reaction = M a_com - M g - push (planar Newton; finite-difference acceleration)
+    acc = (vel - c.prev_vel) / dt
+    mass = TOTAL_MASS
+    grf_h = mass * acc[0] - pushes.at(t)
+    grf_v = mass * (acc[1] + GRAVITY)
     feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
     heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius
     anchor = jnp.where(touchdown, feet_x, c.anchor)
@@ -169,18 +180,20 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         speed_err_sq=m.speed_err_sq + w * (cfg.target_speed - vx) ** 2,
         swing_clear_sq=m.swing_clear_sq
         + w * jnp.sum(jnp.where(contacts, 0.0, jnp.minimum(heights - cfg.swing_clearance, 0.0) ** 2)),
+        grf_h_sq=m.grf_h_sq + w * grf_h**2,
+        grf_v_err_sq=m.grf_v_err_sq + w * (grf_v - mass * GRAVITY) ** 2,
         contact_time=m.contact_time + w * contacts,
         touchdowns=add(m.touchdowns, touchdown.astype(jnp.int32)),
         steps=add(m.steps, jnp.sum(touchdown & ahead).astype(jnp.int32)),
         com0=m.com0,
         com=jnp.where(live, com, m.com),
         com_max_dev=jnp.where(live, jnp.maximum(m.com_max_dev, jnp.abs(com[0] - m.com0[0])), m.com_max_dev),
-        com_path=m.com_path + jnp.where(live, jnp.abs(com[0] - c.prev_com_x), 0.0),
+        com_path=m.com_path + jnp.where(live, jnp.abs(com[0] - c.prev_com[0]), 0.0),
         foot_slip=jnp.where(live, jnp.maximum(m.foot_slip, slip), m.foot_slip),
         last_unsettled=jnp.where(live & unsettled, t + dt, m.last_unsettled),
         final_state=jnp.where(live, seed_state(d_new), m.final_state),
     )
-    return _Carry(d_new, cstate, m, contacts, anchor, com[0], acting)
+    return _Carry(d_new, cstate, m, contacts, anchor, com, vel, acting)
 
 
 def _frame(biped: Biped, c: _Carry) -> Trajectory:
@@ -214,13 +227,22 @@ def episode(
     m = Metrics(
         alive=jnp.bool_(True), fall_time=f(cfg.duration), diverged=jnp.bool_(False),
         time_alive=f(0), torque_sq=jnp.zeros(6), torque_peak=jnp.zeros(6), pose_err_sq=f(0),
-        vel_sq=f(0), pitch_rate_sq=f(0), speed_err_sq=f(0), swing_clear_sq=f(0),
+        vel_sq=f(0), pitch_rate_sq=f(0), speed_err_sq=f(0), swing_clear_sq=f(0), grf_h_sq=f(0), grf_v_err_sq=f(0),
         contact_time=jnp.zeros(2), touchdowns=jnp.zeros(2, jnp.int32), steps=jnp.int32(0),
         com0=com, com=com, com_max_dev=f(0), com_path=f(0), foot_slip=f(0),
         last_unsettled=f(0), final_state=x,
     )  # fmt: skip
     contacts = foot_contacts(biped, d)
-    c = _Carry(d, ctl.init_state(x, d.time), m, contacts, d.site_xpos[jnp.array(biped.ankle_sites), 0], com[0], jnp.zeros(6))
+    c = _Carry(
+        d,
+        ctl.init_state(x, d.time),
+        m,
+        contacts,
+        d.site_xpos[jnp.array(biped.ankle_sites), 0],
+        com,
+        jnp.zeros(2),
+        jnp.zeros(6),
+    )
     step = functools.partial(_step, biped, ctrl, pushes, cfg)
 
     def run(c: _Carry, n: int) -> _Carry:
