@@ -99,7 +99,7 @@ def _build(stages, durations, ramps, switch: str, loop_to: int) -> Controller:
         raise ConfigError(f"ramp: every ramp must be finite and >= 0, got {ramps.tolist()}")
     if not -1 <= loop_to < n:
         raise ConfigError(f"loop_to: must be -1 or a stage index below {n}, got {loop_to}")
-    K, target, bias = (np.stack(a) for a in zip(*stages))
+    K, target, bias = (np.stack(a) for a in zip(*stages, strict=True))
     f32 = lambda a: jnp.asarray(a, dtype=jnp.float32)  # noqa: E731
     return Controller(f32(K), f32(target), f32(bias), f32(durations), f32(ramps), switch, loop_to)
 

@@ -87,7 +87,7 @@ def rollout(
     )
     sim = mj_batch.Batch(model, nsim=B, nthread=nthread)
     qpos, qvel, ctrl_in = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl")
-    xfrc, site, com = sim.bind("xfrc_applied"), sim.bind("site_xpos"), sim.bind("subtree_com")
+    xfrc, site = sim.bind("xfrc_applied"), sim.bind("site_xpos")
     if qpos0 is not None:
         qpos[:] = qpos0
     sim.forward()
