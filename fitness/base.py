@@ -1,0 +1,73 @@
+"""The fitness contract and the registry of fitness functions by name.
+
+A fitness is a weighted sum of named terms, each a function of an episode's `Metrics`
+(higher is better). Every term is reported, so a run's history shows what drove it.
+A non-finite total (a diverged episode) becomes the worst fitness, -inf.
+"""
+
+from __future__ import annotations
+
+import abc
+import importlib
+from collections.abc import Callable, Mapping
+
+import jax.numpy as jnp
+
+from mjx_biped.episode import EpisodeConfig, Metrics
+from mjx_biped.errors import ConfigError
+
+REGISTRY: dict[str, Callable[..., Fitness]] = {}
+_MODULES = ("standing", "standing_torque", "walking", "walking_cost")
+WORST = -jnp.inf
+
+
+def register(name: str) -> Callable[[type], type]:
+    def deco(cls: type) -> type:
+        REGISTRY[name] = cls
+        cls.name = name
+        return cls
+
+    return deco
+
+
+def _load_all() -> None:
+    for mod in _MODULES:
+        try:
+            importlib.import_module(f"fitness.{mod}")
+        except ModuleNotFoundError as e:  # a fitness file not written yet
+            if e.name != f"fitness.{mod}":
+                raise
+
+
+def get(name: str, weights: Mapping[str, float] | None = None) -> Fitness:
+    """The fitness `name` with weights overriding its defaults (unknown term: error)."""
+    _load_all()
+    if name not in REGISTRY:
+        raise ConfigError(f"fitness.name: unknown fitness {name!r}; valid: {', '.join(sorted(REGISTRY))}")
+    return REGISTRY[name](weights or {})
+
+
+class Fitness(abc.ABC):
+    """sum_i weight_i * term_i(metrics); terms and default weights are per subclass."""
+
+    name: str = ""
+    default_weights: Mapping[str, float] = {}
+
+    def __init__(self, weights: Mapping[str, float]):
+        unknown = set(weights) - set(self.default_weights)
+        if unknown:
+            raise ConfigError(
+                f"fitness.weights: unknown term(s) {sorted(unknown)} for {self.name!r}; "
+                f"valid: {', '.join(self.default_weights)}"
+            )
+        self.weights = {**self.default_weights, **{k: float(v) for k, v in weights.items()}}
+
+    @abc.abstractmethod
+    def terms(self, m: Metrics, cfg: EpisodeConfig) -> dict[str, jnp.ndarray]:
+        """Each named term (unweighted) of a (batch of) episode(s)."""
+
+    def __call__(self, m: Metrics, cfg: EpisodeConfig) -> tuple[jnp.ndarray, dict[str, jnp.ndarray]]:
+        """(total, terms): total = sum of weight x term, non-finite -> -inf."""
+        terms = self.terms(m, cfg)
+        total = sum(self.weights[k] * v for k, v in terms.items())
+        return jnp.where(jnp.isfinite(total), total, WORST), terms
