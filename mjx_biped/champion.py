@@ -1,0 +1,50 @@
+"""What a run hands to its loggers after each generation: the champion and the run's spec."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjx_biped.controllers import Controller
+from mjx_biped.disturbance import Push
+from mjx_biped.evaluate import Objective
+from mjx_biped.model import BipedConfig
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """Everything needed to rebuild a champion's episodes from a log alone."""
+
+    name: str
+    seed: int
+    biped: BipedConfig
+    objective: Objective  # episode config, fitness (name + weights), aggregate
+    scenarios: Push  # (E, P) pushes each genome is scored under
+    encoder: str  # genome encoder name
+    encoder_options: dict
+    gene_names: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class ChampionRecord:
+    """The best individual of one generation, as the GA scored it (host numpy values)."""
+
+    generation: int
+    genome: np.ndarray  # (size,)
+    controller: Controller  # decoded, one controller (no batch axis), numpy leaves
+    fitness: float  # as scored in the population (aggregate over scenarios)
+    terms: dict[str, float]  # every fitness term (mean over scenarios)
+    metrics: dict[str, np.ndarray]  # the champion's Metrics fields, (E, ...) per scenario
+    best_ever_fitness: float
+    stats: dict[str, float]  # population best / mean / std of fitness and terms, steps/s, ...
+
+
+class GenerationSink:
+    """A run's logger: told the spec once, then every generation's champion, then closed."""
+
+    def start(self, spec: RunSpec, mjcf: str, config_toml: str, metadata: dict[str, str]) -> None: ...
+
+    def generation(self, record: ChampionRecord) -> None: ...
+
+    def close(self) -> None: ...
