@@ -142,6 +142,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     u, cstate = ctl.act(ctrl, c.cstate, x, t, jnp.any(touchdown))
     d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t))
     d_new = mjx.step(biped.mx, d_in)
+    acting = jnp.where(jnp.isfinite(acting), acting, 0.0)  # NaN gains: the step diverges below
 
     finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
     # a diverged step keeps the last finite state, so nothing downstream sees NaN
@@ -164,25 +165,26 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     ahead = feet_x - feet_x[::-1] > cfg.min_step_length
     angles_err = jnp.max(jnp.abs(x[:6]))
     unsettled = (angles_err > cfg.settle_angle) | (jnp.max(jnp.abs(x[6:])) > cfg.settle_rate)
-    w = jnp.where(live, dt, 0.0)
+    shortfall = jnp.minimum(heights - cfg.swing_clearance, 0.0)
+    # where, not multiplication by 0: a fallen episode's huge values must not make inf * 0 = NaN
     add = lambda a, b: a + jnp.where(live, b, jnp.zeros_like(b))  # noqa: E731
+    integ = lambda a, b: a + jnp.where(live, dt * b, jnp.zeros_like(b))  # noqa: E731
 
     m = Metrics(
         alive=m.alive & ~fell,
         fall_time=jnp.where(fell, t + dt, m.fall_time),
         diverged=m.diverged | (live & ~finite),
-        time_alive=m.time_alive + w,
-        torque_sq=m.torque_sq + w * acting**2,
+        time_alive=integ(m.time_alive, jnp.float32(1)),
+        torque_sq=integ(m.torque_sq, acting**2),
         torque_peak=jnp.where(live, jnp.maximum(m.torque_peak, jnp.abs(acting)), m.torque_peak),
-        pose_err_sq=m.pose_err_sq + w * jnp.sum(x[:6] ** 2),
-        vel_sq=m.vel_sq + w * jnp.sum(x[6:] ** 2),
-        pitch_rate_sq=m.pitch_rate_sq + w * d.qvel[2] ** 2,
-        speed_err_sq=m.speed_err_sq + w * (cfg.target_speed - vx) ** 2,
-        swing_clear_sq=m.swing_clear_sq
-        + w * jnp.sum(jnp.where(contacts, 0.0, jnp.minimum(heights - cfg.swing_clearance, 0.0) ** 2)),
-        grf_h_sq=m.grf_h_sq + w * grf_h**2,
-        grf_v_err_sq=m.grf_v_err_sq + w * (grf_v - mass * GRAVITY) ** 2,
-        contact_time=m.contact_time + w * contacts,
+        pose_err_sq=integ(m.pose_err_sq, jnp.sum(x[:6] ** 2)),
+        vel_sq=integ(m.vel_sq, jnp.sum(x[6:] ** 2)),
+        pitch_rate_sq=integ(m.pitch_rate_sq, d.qvel[2] ** 2),
+        speed_err_sq=integ(m.speed_err_sq, (cfg.target_speed - vx) ** 2),
+        swing_clear_sq=integ(m.swing_clear_sq, jnp.sum(jnp.where(contacts, 0.0, shortfall**2))),
+        grf_h_sq=integ(m.grf_h_sq, grf_h**2),
+        grf_v_err_sq=integ(m.grf_v_err_sq, (grf_v - mass * GRAVITY) ** 2),
+        contact_time=integ(m.contact_time, contacts),
         touchdowns=add(m.touchdowns, touchdown.astype(jnp.int32)),
         steps=add(m.steps, jnp.sum(touchdown & ahead).astype(jnp.int32)),
         com0=m.com0,
@@ -220,12 +222,20 @@ def episode(
     qvel0: jnp.ndarray | None = None,
 ) -> tuple[Metrics, Trajectory | None]:
     """Roll one controller for cfg.duration seconds; returns metrics and, if asked, frames."""
+    # a non-finite initial state is an episode fallen at t = 0, simulated from standing
+    ok = jnp.bool_(True)
+    if qpos0 is not None:
+        ok &= jnp.all(jnp.isfinite(qpos0))
+        qpos0 = jnp.where(ok, qpos0, 0.0)
+    if qvel0 is not None:
+        ok &= jnp.all(jnp.isfinite(qvel0))
+        qvel0 = jnp.where(ok, qvel0, 0.0)
     d = initial_data(biped, qpos0, qvel0)
     x = seed_state(d)
     com = _com(d)
     f = jnp.float32
     m = Metrics(
-        alive=jnp.bool_(True), fall_time=f(cfg.duration), diverged=jnp.bool_(False),
+        alive=ok, fall_time=jnp.where(ok, f(cfg.duration), f(0)), diverged=~ok,
         time_alive=f(0), torque_sq=jnp.zeros(6), torque_peak=jnp.zeros(6), pose_err_sq=f(0),
         vel_sq=f(0), pitch_rate_sq=f(0), speed_err_sq=f(0), swing_clear_sq=f(0), grf_h_sq=f(0), grf_v_err_sq=f(0),
         contact_time=jnp.zeros(2), touchdowns=jnp.zeros(2, jnp.int32), steps=jnp.int32(0),

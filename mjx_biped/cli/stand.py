@@ -1,0 +1,67 @@
+"""`mjx-biped stand`: push-recovery sweep of a standing controller (manual PD or LQR)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from mjx_biped import controllers, model
+from mjx_biped.cli.common import non_negative, positive, write_json_atomic
+from mjx_biped.episode import EpisodeConfig
+from mjx_biped.errors import ConfigError
+from mjx_biped.standing import sweep
+
+CONTROLLERS = ("pd", "lqr")
+
+
+def add_parser(sub, name: str) -> argparse.ArgumentParser:
+    p = sub.add_parser(name, help="largest 1 ms push a standing controller survives, settling, torques")
+    p.add_argument("--controller", default="pd", help=f"one of {', '.join(CONTROLLERS)} (default pd)")
+    p.add_argument("--kp", type=non_negative("--kp"), default=1000.0, help="PD Kp on every joint (default 1000)")
+    p.add_argument("--kd", type=non_negative("--kd"), default=100.0, help="PD Kd on every joint (default 100)")
+    p.add_argument("--gains", help="LQR gains JSON written by `mjx-biped lqr` (default: design it now)")
+    p.add_argument("--max-impulse", type=positive("--max-impulse"), default=100.0, help="N s (default 100)")
+    p.add_argument("--impulse-step", type=positive("--impulse-step"), default=1.0, help="N s (default 1)")
+    p.add_argument("--push-time", type=non_negative("--push-time"), default=1.0, help="s (default 1)")
+    p.add_argument("--push-length", type=positive("--push-length"), default=0.001, help="s (default 0.001)")
+    p.add_argument("--duration", type=positive("--duration"), default=5.0, help="episode seconds (default 5)")
+    p.add_argument("--timestep", type=positive("--timestep"), default=0.001, help="s (default 0.001)")
+    p.add_argument("--friction", type=positive("--friction"), default=2.0, help="foot friction (default 2)")
+    p.add_argument("--no-ankle-limit", action="store_true", help="unlimited ankle torque (the seed's flipper)")
+    p.add_argument("--out", help="write the report as JSON here")
+    return p
+
+
+def controller_for(args: argparse.Namespace, bcfg: model.BipedConfig) -> controllers.Controller:
+    if args.controller == "pd":
+        return controllers.pd(args.kp, args.kd)
+    if args.controller == "lqr":
+        from mjx_biped import lqr
+
+        if args.gains:
+            return lqr.load_gains(args.gains)
+        return lqr.analytic_lqr(bcfg)[0]
+    raise ConfigError(f"--controller: unknown controller {args.controller!r}; valid: {', '.join(CONTROLLERS)}")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.push_time + args.push_length >= args.duration:
+        raise ConfigError(f"--push-time: the push must end before the episode ({args.duration} s)")
+    bcfg = model.BipedConfig(timestep=args.timestep, friction=args.friction, ankle_limited=not args.no_ankle_limit)
+    ctrl = controller_for(args, bcfg)
+    biped = model.load(bcfg)
+    impulses = np.arange(args.impulse_step, args.max_impulse + 1e-9, args.impulse_step)
+    report = sweep(biped, ctrl, impulses, EpisodeConfig(duration=args.duration), args.push_time, args.push_length)
+    out = {"controller": args.controller, "timestep": args.timestep, "friction": args.friction, **report.as_dict()}
+    s = report.seed_push
+    print(f"controller {args.controller}, dt {args.timestep * 1e3:g} ms, friction {args.friction:g}")
+    print(f"  largest {args.push_length * 1e3:g} ms push survived: {report.max_survived:g} N s "
+          f"(first fall at {report.first_fall} N s; swept {impulses[0]:g}..{impulses[-1]:g})")  # fmt: skip
+    print(f"  seed push {s['impulse_Ns']:g} N s: survived={s['survived']} settling={s['settling_time_s']} s "
+          f"slip={s['foot_slip_m'] * 1e3:.2f} mm com_dev={s['com_max_dev_m'] * 1e3:.1f} mm")  # fmt: skip
+    print(f"  peak torques (N m): {json.dumps(s['peak_torque_Nm'])}")
+    if args.out:
+        write_json_atomic(args.out, out)
+    return 0

@@ -1,0 +1,93 @@
+"""Batched episodes: standing, pushes, falls, divergence, torque signs, validation."""
+
+import jax
+import numpy as np
+import pytest
+
+from mjx_biped import controllers as ctl
+from mjx_biped import disturbance
+from mjx_biped.episode import EpisodeConfig, broadcast, rollout
+from mjx_biped.errors import ConfigError
+
+CFG = EpisodeConfig(duration=2.5)
+
+
+@pytest.fixture(scope="module")
+def manual_pd_sweep(biped):
+    """The manual PD under 0, the seed's 20 N s, and 60 N s pushes (1 ms at 0.5 s)."""
+    c, p = broadcast(ctl.manual_pd(), disturbance.impulse_sweep([0.0, 20.0, 60.0], start=0.5))
+    m, _ = rollout(biped, c, p, CFG)
+    return jax.tree_util.tree_map(np.asarray, m)
+
+
+def test_manual_pd_stands(manual_pd_sweep):
+    m = manual_pd_sweep
+    assert m.alive[0] and m.fall_time[0] == pytest.approx(CFG.duration)
+    assert m.com_max_dev[0] < 1e-3 and np.all(m.contact_time[0] > CFG.duration - 0.01)
+
+
+def test_manual_pd_survives_seed_push_and_falls_at_a_larger_one(manual_pd_sweep):
+    m = manual_pd_sweep
+    assert m.alive[1], "manual PD must survive the seed's 20 N s push"
+    assert m.com_max_dev[1] > 0.01  # the push really moved it
+    assert not m.alive[2] and 0.5 < m.fall_time[2] < CFG.duration
+    assert not m.diverged[2]
+
+
+def test_nan_state_ends_episode_as_fallen(biped):
+    c, p = broadcast(ctl.stack([ctl.manual_pd()] * 2), disturbance.none())
+    qpos0 = np.zeros((2, 7), np.float32)
+    qpos0[1, 3] = np.nan
+    m, _ = rollout(biped, c, p, CFG, qpos0=qpos0)
+    assert bool(m.alive[0]) and not bool(m.alive[1])
+    assert bool(m.diverged[1]) and float(m.fall_time[1]) <= 2 * biped.config.timestep
+    assert all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree_util.tree_leaves(m) if x.dtype.kind == "f")
+
+
+def test_huge_and_nan_gains_fall_without_crashing(biped):
+    nan_pd = ctl.manual_pd().replace(K=ctl.manual_pd().K.at[0, 1, 1].set(np.nan))
+    c, p = broadcast(ctl.stack([ctl.pd(1e9, 1e7), ctl.manual_pd(), nan_pd]), disturbance.impulse_sweep([20.0] * 3, 0.5))
+    m, _ = rollout(biped, c, p, CFG)
+    assert list(np.asarray(m.alive)) == [False, True, False]
+    assert bool(m.diverged[2]) and float(m.fall_time[2]) <= 2 * biped.config.timestep
+    assert all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree_util.tree_leaves(m) if x.dtype.kind == "f")
+
+
+def test_torque_signs_and_stance_only_ankle(biped):
+    """+hip torque opens the hip; +ankle torque tips the body forward on the ground and does
+    nothing in the air (ankle torque only exists while the foot is on the ground)."""
+    cfg = EpisodeConfig(duration=0.1, record_every=100, min_hip_height=0.0, min_body_height=-1.0)
+    hip = ctl.pd(0.0, 0.0, bias=[0, 0, 5.0, 0, 0, 0])
+    ankle = ctl.pd(0.0, 0.0, bias=[30.0, 0, 0, 30.0, 0, 0])
+    qpos0 = np.zeros((3, 7), np.float32)
+    qpos0[2, 1] = 0.5  # lifted: feet in the air
+    c, p = broadcast(ctl.stack([hip, ankle, ankle]), disturbance.none())
+    _, tr = rollout(biped, c, p, cfg, qpos0=qpos0)
+    final = np.asarray(tr.state[:, -1])
+    assert final[0, 2] > 1e-3  # hip_l opened
+    assert final[1, 0] > 1e-3 and final[1, 3] > 1e-3  # both calves tipped forward
+    np.testing.assert_allclose(final[2, :6], 0.0, atol=1e-6)  # in the air: no ankle torque
+    assert np.all(np.asarray(tr.torque[2, -1, [0, 3]]) == 0)
+
+
+def test_trajectory_is_decimated(biped):
+    cfg = EpisodeConfig(duration=0.2, record_every=50)
+    c, p = broadcast(ctl.stack([ctl.manual_pd()]), disturbance.none())
+    _, tr = rollout(biped, c, p, cfg)
+    assert tr.qpos.shape == (1, 5, 7)
+    np.testing.assert_allclose(np.asarray(tr.time[0]), [0, 0.05, 0.1, 0.15, 0.2], atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: EpisodeConfig(duration=-1.0),
+        lambda: EpisodeConfig(duration=float("nan")),
+        lambda: EpisodeConfig(record_every=-1),
+        lambda: disturbance.push(20000.0, 1.0, -0.001),
+        lambda: disturbance.push(float("nan")),
+    ],
+)
+def test_bad_episode_input(make):
+    with pytest.raises(ConfigError):
+        make()
