@@ -19,10 +19,11 @@ class Push:
     start: jnp.ndarray  # s
     length: jnp.ndarray  # s
 
-    def at(self, t: jnp.ndarray) -> jnp.ndarray:
-        """The total push force at time t."""
-        on = (t >= self.start) & (t < self.start + self.length)
-        return jnp.sum(jnp.where(on, self.force, 0.0), axis=-1)
+    def at(self, t: jnp.ndarray, dt: float) -> jnp.ndarray:
+        """The mean push force over the step [t, t + dt): each push's impulse is exact at any
+        timestep (a 1 ms push inside a 2 ms step acts at half force for the whole step)."""
+        overlap = jnp.clip(jnp.minimum(t + dt, self.start + self.length) - jnp.maximum(t, self.start), 0.0, dt)
+        return jnp.sum(self.force * overlap, axis=-1) / dt
 
     @property
     def impulse(self) -> jnp.ndarray:

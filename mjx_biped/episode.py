@@ -140,7 +140,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     contacts = foot_contacts(biped, d)
     touchdown = contacts & ~c.prev_contact
     u, cstate = ctl.act(ctrl, c.cstate, x, t, jnp.any(touchdown))
-    d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t))
+    d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt))
     d_new = mjx.step(biped.mx, d_in)
     acting = jnp.where(jnp.isfinite(acting), acting, 0.0)  # NaN gains: the step diverges below
 
@@ -156,7 +156,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     # ground reaction = M a_com - M g - push (planar Newton; finite-difference acceleration)
     acc = (vel - c.prev_vel) / dt
     mass = TOTAL_MASS
-    grf_h = mass * acc[0] - pushes.at(t)
+    grf_h = mass * acc[0] - pushes.at(t, dt)
     grf_v = mass * (acc[1] + GRAVITY)
     feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
     heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius

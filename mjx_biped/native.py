@@ -126,8 +126,8 @@ def rollout(
         ctrl_in[:] = u[:, [2, 1, 5, 4]]
         xfrc[:] = 0.0
         xfrc[:, calves, 4] = ank
-        on = (t >= start) & (t < start + length)
-        xfrc[:, torso, 0] = np.sum(np.where(on, force, 0.0), axis=1)
+        overlap = np.clip(np.minimum(t + dt, start + length) - np.maximum(t, start), 0.0, dt)
+        xfrc[:, torso, 0] = np.sum(force * overlap, axis=1) / dt
         sim.step()
         bad = (sim.warning[:, _BADQACC, 0] > 0) | ~np.all(np.isfinite(qpos), axis=1)
         hip_z = site[:, s["hip"], 2]

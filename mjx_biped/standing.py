@@ -48,9 +48,8 @@ def sweep(
     order = np.argsort(imp[1:])
     s_sorted, i_sorted = survived[order], imp[1:][order]
     fell = np.flatnonzero(~s_sorted)
-    max_ok = float(i_sorted[: fell[0]].max()) if (fell.size == 0 or fell[0] > 0) else 0.0
-    if fell.size == 0:
-        max_ok = float(i_sorted.max())
+    n_ok = fell[0] if fell.size else len(i_sorted)  # survived every impulse below the first fall
+    max_ok = float(i_sorted[n_ok - 1]) if n_ok > 0 else 0.0
     push_end = push_time + push_length
     settle = float(m.last_unsettled[0]) - push_end
     seed = {
