@@ -2,7 +2,7 @@
 
 A fitness is a weighted sum of named terms, each a function of an episode's `Metrics`
 (higher is better). Every term is reported, so a run's history shows what drove it.
-A non-finite total (a diverged episode) becomes the worst fitness, -inf.
+A diverged episode or a non-finite total is the worst fitness, -inf.
 """
 
 from __future__ import annotations
@@ -67,7 +67,9 @@ class Fitness(abc.ABC):
         """Each named term (unweighted) of a (batch of) episode(s)."""
 
     def __call__(self, m: Metrics, cfg: EpisodeConfig) -> tuple[jnp.ndarray, dict[str, jnp.ndarray]]:
-        """(total, terms): total = sum of weight x term, non-finite -> -inf."""
+        """(total, terms): total = sum of weight x term; a diverged episode or a non-finite
+        total is the worst, -inf (a genome that blows up in its first step has tiny, finite
+        integrals and would otherwise outscore controllers that stand a while and fall)."""
         terms = self.terms(m, cfg)
         total = sum(self.weights[k] * v for k, v in terms.items())
-        return jnp.where(jnp.isfinite(total), total, WORST), terms
+        return jnp.where(jnp.isfinite(total) & ~m.diverged, total, WORST), terms

@@ -45,7 +45,10 @@ def get(name: str, **options) -> Encoder:
     _load_all()
     if name not in REGISTRY:
         raise ConfigError(f"genome.encoder: unknown encoder {name!r}; valid: {', '.join(sorted(REGISTRY))}")
-    return REGISTRY[name](**options)
+    try:
+        return REGISTRY[name](**options)
+    except TypeError as e:  # an unknown option name
+        raise ConfigError(f"genome.options: {e}") from None
 
 
 class Encoder(abc.ABC):

@@ -153,10 +153,12 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     com = _com(d_new)
     vel = (com - c.prev_com) / dt
     vx = vel[0]
-    # ground reaction = M a_com - M g - push (planar Newton; finite-difference acceleration)
+    # ground reaction = M a_com - M g - push (planar Newton; finite-difference acceleration).
+    # subtree_com after mjx.step is that of the step's start, so this acceleration is the one
+    # the previous step's forces produced: subtract the previous step's push.
     acc = (vel - c.prev_vel) / dt
     mass = TOTAL_MASS
-    grf_h = mass * acc[0] - pushes.at(t, dt)
+    grf_h = mass * acc[0] - pushes.at(t - dt, dt)
     grf_v = mass * (acc[1] + GRAVITY)
     feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
     heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius

@@ -1,0 +1,114 @@
+"""The seed's GA three-stage linear walker: S gain matrices K and the time each stage lasts.
+
+Per stage s: 72 genes `s{s}.K[row,col]` (row-major, as in `lqr`), optionally 6 target angles
+`s{s}.target_{joint}` (option `targets`, default off: standing), and `s{s}.duration` (s).
+Stage s applies u = -K_s (x - x*_s). Switching is the config option `switch`: `time` (after
+the stage's duration), `touchdown` (a foot lands; no duration genes, durations inf) or
+`either`. After the last stage the controller cycles to stage `loop_to` ("cycle" = 0,
+default) or holds the last ("hold"; then its duration gene is inert).
+Default size 3 x (72 + 1) = 219 genes (the seed's "over 200").
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from genomes.base import Encoder, register
+from genomes.lqr import K_NAMES, k_bound
+from genomes.pd import (
+    DEFAULT_ANGLE_MAX,
+    JOINTS,
+    Layout,
+    angle_bounds,
+    block,
+    bool_option,
+    bounds_option,
+    duration_blocks,
+    full_target,
+    host_stages,
+    int_option,
+    loop_option,
+    per_type_option,
+    positive_option,
+    require,
+    stage_durations,
+    stage_names,
+    switch_option,
+)
+from mjx_biped.controllers import NJ, NX, Controller
+
+TARGET_NAMES = tuple(f"target_{j}_{side}" for side in ("l", "r") for j in JOINTS)
+
+
+@register("staged_linear")
+class StagedLinearEncoder(Encoder):
+    """S stages of full linear state feedback, switched on time and/or touchdown."""
+
+    def __init__(
+        self,
+        stages=3,
+        switch="time",
+        loop_to="cycle",
+        k_angle_max=3000.0,
+        k_rate_max=300.0,
+        duration_bounds=(0.05, 1.0),
+        targets=False,
+        angle_max=DEFAULT_ANGLE_MAX,
+    ):
+        self.stages = int_option("stages", stages, 1)
+        self.switch = switch_option(switch)
+        self.loop_to = loop_option(loop_to, self.stages)
+        self.k_angle_max = positive_option("k_angle_max", k_angle_max)
+        self.k_rate_max = positive_option("k_rate_max", k_rate_max)
+        self.duration_bounds = bounds_option("duration_bounds", duration_bounds)
+        require(self.duration_bounds[0] > 0, "genome.duration_bounds: durations must be > 0")
+        self.targets = bool_option("targets", targets)
+        self.angle_max = per_type_option("angle_max", angle_max)
+        S, kb = self.stages, k_bound(self.k_angle_max, self.k_rate_max)
+        blocks = [block("K", stage_names(S, K_NAMES), (S, NJ * NX), -kb, kb)]
+        if self.targets:
+            lo, hi = angle_bounds(self.angle_max)
+            blocks.append(block("target", stage_names(S, TARGET_NAMES), (S, NJ), lo, hi))
+        blocks += duration_blocks(S, self.switch, self.duration_bounds)
+        self.layout = Layout(blocks)
+
+    @property
+    def gene_names(self) -> tuple[str, ...]:
+        return self.layout.gene_names
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.layout.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.layout.upper
+
+    def decode(self, genome: jnp.ndarray) -> Controller:
+        S = self.stages
+        p = self.layout.split(jnp.asarray(genome, jnp.float32))
+        angles = p["target"] if self.targets else jnp.zeros((S, NJ), jnp.float32)
+        return Controller(
+            K=p["K"].reshape(S, NJ, NX),
+            target=full_target(angles),
+            bias=jnp.zeros((S, NJ), jnp.float32),
+            duration=stage_durations(p, S, self.switch),
+            ramp=jnp.zeros((S,), jnp.float32),
+            switch=self.switch,
+            loop_to=self.loop_to,
+        )
+
+    def encode(self, controller: Controller) -> np.ndarray:
+        mid = float(np.mean(self.duration_bounds))
+        c = host_stages("staged_linear", controller, self.stages, self.switch, self.loop_to, mid)
+        require(np.allclose(c["bias"], 0.0), "encode (staged_linear): this space has no bias torque")
+        require(np.allclose(c["ramp"], 0.0), "encode (staged_linear): this space has no target ramps")
+        require(np.allclose(c["target"][:, NJ:], 0.0), "encode (staged_linear): rate targets must be zero")
+        if not self.targets:
+            require(
+                np.allclose(c["target"], 0.0),
+                "encode (staged_linear): non-standing targets need genome.targets = true",
+            )
+        parts = {"K": c["K"].reshape(self.stages, -1), "target": c["target"][:, :NJ], "duration": c["duration"]}
+        return self.layout.join(parts)
