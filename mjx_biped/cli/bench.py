@@ -1,0 +1,98 @@
+"""`mjx-biped bench`: MJX episode-steps/s at several batch sizes against native MuJoCo."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from mjx_biped.errors import BipedError, ConfigError
+
+
+def _solver_pair(text: str) -> tuple[int, int]:
+    try:
+        k, ls = (int(v) for v in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ITERATIONS:LS_ITERATIONS, e.g. 1:4, got {text!r}") from None
+    return k, ls
+
+
+def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(name, help="throughput of batched MJX episodes vs native MuJoCo",
+                              description=__doc__)  # fmt: skip
+    p.add_argument("--batch", type=int, nargs="+", default=[1000, 4096, 16384], help="episodes per rollout")
+    p.add_argument("--duration", type=float, default=3.0, help="episode length, s (seed push at min(1, T/2) s)")
+    p.add_argument("--native", action=argparse.BooleanOptionalAction, default=True, help="also time native MuJoCo")
+    p.add_argument("--native-batch", type=int, nargs="+", default=[2048],
+                   help="native batch size(s); the ratio uses the fastest (native is flat in B)")  # fmt: skip
+    p.add_argument("--native-repeats", type=int, default=3)
+    p.add_argument("--iterations", type=int, default=4, help="baseline solver iterations")
+    p.add_argument("--ls-iterations", type=int, default=8, help="baseline line-search iterations")
+    p.add_argument("--unroll", type=int, default=1, help="baseline lax.scan unroll of the time loop")
+    p.add_argument("--repeats", type=int, default=5, help="timed runs per row (median reported)")
+    p.add_argument("--scan-batch", type=int, default=0, help="batch of the lever rows (default: largest --batch)")
+    p.add_argument("--scan-unroll", type=int, nargs="*", default=[], help="unroll values to try")
+    p.add_argument("--scan-solver", type=_solver_pair, nargs="*", default=[], metavar="K:LS",
+                   help="solver iterations:line-search iterations to try, e.g. 2:4 1:4")  # fmt: skip
+    p.add_argument("--sweep", action=argparse.BooleanOptionalAction, default=True,
+                   help="roll an impulse sweep per row to check what a lever does to falls")  # fmt: skip
+    p.add_argument("--budget", type=float, default=0.0, help="seconds after which no new row starts (0: none)")
+    p.add_argument("--out", type=Path, default=None, help="write results as JSON here (rewritten after each row)")
+    return p
+
+
+def _write(path: Path, result: dict) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(result, indent=2, default=float) + "\n")
+    os.replace(tmp, path)  # readers never see a half-written file
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjx_biped import bench  # lazily: discovering subcommands must not load jax
+
+    spec = bench.BenchSpec(
+        batches=tuple(args.batch),
+        duration=args.duration,
+        unroll=args.unroll,
+        iterations=args.iterations,
+        ls_iterations=args.ls_iterations,
+        repeats=args.repeats,
+        native=args.native,
+        native_batches=tuple(args.native_batch),
+        native_repeats=args.native_repeats,
+        scan_batch=args.scan_batch,
+        scan_unroll=tuple(args.scan_unroll),
+        scan_solver=tuple(args.scan_solver),
+        sweep=args.sweep,
+        budget_s=args.budget,
+    )
+    if args.out is not None and not args.out.parent.is_dir():
+        raise ConfigError(f"--out: directory {args.out.parent} does not exist")
+
+    def on_row(row: dict, partial: dict) -> None:
+        print(f"row: {json.dumps(row, default=float)}", file=sys.stderr, flush=True)
+        if args.out is not None:  # a run killed later keeps the rows it finished
+            _write(args.out, partial)
+
+    result = bench.run(spec, on_row)
+    if args.out is not None:
+        _write(args.out, result)
+    print(bench.table(result))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the bench alone, without discovering the other subcommands (what the GPU script calls)."""
+    p = argparse.ArgumentParser(prog="python -m mjx_biped.cli.bench")
+    args = add_parser(p.add_subparsers(dest="command", required=True), "bench").parse_args(argv)
+    try:
+        return run(args)
+    except BipedError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
