@@ -1,0 +1,64 @@
+"""`mjx-biped evolve EXPERIMENT.toml`: run an experiment's GA and write its run directory."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Sequence
+
+from mjx_biped import experiment
+from mjx_biped.champion import GenerationSink
+from mjx_biped.ga.evolution import run_evolution
+from mjx_biped.progress import Progress, duration
+
+DEFAULT_ROOT = "results/runs"
+
+
+def add_parser(sub, name: str) -> argparse.ArgumentParser:
+    p = sub.add_parser(name, help="evolve controllers: run an experiment file's genetic algorithm")
+    p.add_argument("experiment", help="experiment TOML file (see experiments/ and docs/experiments.md)")
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help="override a config key, e.g. --set ga.elitism=4 --set run.population=256 (value parsed as TOML)",
+    )  # fmt: skip
+    p.add_argument("--resume", action="store_true", help="continue the run from its latest checkpoint")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing run in the output directory")
+    p.add_argument("--out", help=f"run directory (default {DEFAULT_ROOT}/<run.name>)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    return p
+
+
+def command(args: argparse.Namespace) -> str:
+    """The command line that makes this run (for the logs' metadata)."""
+    parts = ["mjx-biped", "evolve", args.experiment, *(f"--set {o}" for o in args.overrides)]
+    parts += [f"--{f}" for f in ("resume", "overwrite", "quiet") if getattr(args, f)]
+    return " ".join(parts + ([f"--out {args.out}"] if args.out else []))
+
+
+def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
+    exp = experiment.load(args.experiment, args.overrides)
+    out = args.out or f"{DEFAULT_ROOT}/{exp.name}"
+    progress = Progress(exp.generations, quiet=args.quiet)
+    progress.message(
+        f"{exp.name}: {exp.encoder.name} genome ({exp.encoder.size} genes), {exp.objective.fitness.name} fitness, "
+        f"population {exp.population}, {exp.generations} generations, {exp.scenarios.force.shape[0]} scenario(s) "
+        f"of {exp.objective.episode.duration:g} s -> {out}"
+    )
+    try:
+        result = run_evolution(
+            exp, out, sinks=sinks, resume=args.resume, overwrite=args.overwrite, progress=progress,
+            metadata={"command": command(args)},
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        return 130
+    s = result.summary
+    fit = s["best_fitness"]
+    fit = f"{fit:.6g}" if isinstance(fit, float) and math.isfinite(fit) else str(fit)
+    if not args.quiet:
+        terms = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in s["best_terms"].items())
+        print(f"best fitness {fit} (generation {s['best_generation']}): {terms}")
+        print(
+            f"{s['generations_done']} generations in {duration(s['wall_s'])} (compile {duration(s['compile_s'])}, "
+            f"{s['steps_per_s_mean']:.3g} steps/s); wrote {result.out_dir}"
+        )
+    return 0

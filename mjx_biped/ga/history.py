@@ -1,0 +1,78 @@
+"""A run's per-generation history on the host: named columns plus each generation's champion genome.
+
+Built from the stacked `GenerationStats` of each compiled chunk; the same columns go to
+history.csv, to checkpoints (so a resumed run has the whole history) and to the sinks.
+Timing columns (`steps_per_s`, `wall_s`) are host wall-clock; all others are deterministic.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjx_biped.ga.engine import GenerationStats
+
+TIMING = ("steps_per_s", "wall_s")
+
+
+def stats_columns(stats: GenerationStats) -> dict[str, np.ndarray]:
+    """The deterministic columns of k stacked generations (host numpy, each (k,))."""
+    cols = {
+        "generation": np.asarray(stats.generation, np.int64),
+        "fitness_best": np.asarray(stats.best, np.float64),
+        "fitness_mean": np.asarray(stats.mean, np.float64),
+        "fitness_std": np.asarray(stats.std, np.float64),
+        "invalid": np.asarray(stats.invalid, np.int64),
+        "best_ever": np.asarray(stats.best_ever, np.float64),
+        "sigma_mean": np.asarray(stats.sigma_mean, np.float64),
+    }
+    for name in stats.terms_champion:
+        cols[f"{name}_champion"] = np.asarray(stats.terms_champion[name], np.float64)
+        cols[f"{name}_mean"] = np.asarray(stats.terms_mean[name], np.float64)
+        cols[f"{name}_std"] = np.asarray(stats.terms_std[name], np.float64)
+    return cols
+
+
+class History:
+    """Columns (g,) and champions (g, G) of the generations run so far."""
+
+    def __init__(self, columns: dict[str, np.ndarray] | None = None, champions: np.ndarray | None = None):
+        self.columns = {k: np.asarray(v) for k, v in (columns or {}).items()}
+        self.champions = champions
+
+    def __len__(self) -> int:
+        return 0 if self.champions is None else self.champions.shape[0]
+
+    def extend(self, stats: GenerationStats, steps_per_s: float, wall_s: np.ndarray) -> dict[str, np.ndarray]:
+        """Append k generations; returns their columns."""
+        cols = stats_columns(stats)
+        k = cols["generation"].shape[0]
+        cols["steps_per_s"] = np.full(k, steps_per_s, np.float64)
+        cols["wall_s"] = np.asarray(wall_s, np.float64)
+        champions = np.asarray(stats.champion)
+        if self.champions is None:
+            self.columns, self.champions = cols, champions
+        else:
+            self.columns = {c: np.concatenate([self.columns[c], cols[c]]) for c in cols}
+            self.champions = np.concatenate([self.champions, champions])
+        return cols
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Everything, flat, for a checkpoint (history.champion holds the genomes)."""
+        return {} if self.champions is None else {**self.columns, "champion": self.champions}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> History:
+        arrays = dict(arrays)
+        champions = arrays.pop("champion", None)
+        return cls(arrays, champions)
+
+    def best_index(self) -> int:
+        """The generation whose champion is the best ever (the first of equals)."""
+        f = self.columns["fitness_best"]
+        return int(np.argmax(np.where(np.isnan(f), -np.inf, f)))
+
+    def terms(self) -> list[str]:
+        return [c[: -len("_champion")] for c in self.columns if c.endswith("_champion")]
+
+    def row(self, i: int) -> dict[str, float]:
+        return {k: v[i].item() for k, v in self.columns.items()}

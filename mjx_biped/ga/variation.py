@@ -1,0 +1,87 @@
+"""Making children: uniform and BLX-alpha crossover, Gaussian mutation, bounds.
+
+All functions are pure JAX over (M, G) batches of parents. Step sizes are per gene:
+`scale` (G,) is the encoder's sigma() times the mutation scale; the optional per-child
+multipliers `sigma` (M, G) evolve by the log-normal self-adaptation rule of evolution
+strategies (Schwefel): s' = s exp(tau0 n + tau n_i), tau0 = 1/sqrt(2G), tau = 1/sqrt(2 sqrt(G)).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from mjx_biped.ga.options import GAOptions
+
+
+def uniform(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Each gene from parent a or b with probability 1/2; returns (child, from_a mask)."""
+    from_a = jax.random.bernoulli(key, 0.5, a.shape)
+    return jnp.where(from_a, a, b), from_a
+
+
+def blx(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, alpha: float) -> jnp.ndarray:
+    """BLX-alpha: each gene uniform in [min - alpha d, max + alpha d], d = |a - b|."""
+    lo, hi = jnp.minimum(a, b), jnp.maximum(a, b)
+    d = hi - lo
+    u = jax.random.uniform(key, a.shape, a.dtype)
+    return lo - alpha * d + u * (1 + 2 * alpha) * d
+
+
+def crossover(
+    key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, sa: jnp.ndarray, sb: jnp.ndarray, options: GAOptions
+) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """(children, their step multipliers): a crossover with probability crossover_rate, else a copy of a.
+
+    Uniform children take each gene's multiplier from the parent that gave the gene; BLX
+    children take the geometric mean of the parents' multipliers.
+    """
+    if options.crossover == "none" or options.crossover_rate == 0:
+        return a, sa
+    k_do, k_x = jax.random.split(key)
+    do = jax.random.bernoulli(k_do, options.crossover_rate, a.shape[:1])[:, None]
+    if options.crossover == "uniform":
+        child, from_a = uniform(k_x, a, b)
+        s = jnp.where(from_a, sa, sb)
+    else:
+        child = blx(k_x, a, b, options.blx_alpha)
+        s = jnp.sqrt(sa * sb)
+    return jnp.where(do, child, a), jnp.where(do, s, sa)
+
+
+def adapt(key: jax.Array, sigma: jnp.ndarray, options: GAOptions) -> jnp.ndarray:
+    """Log-normal self-adaptation of step multipliers (M, G), kept within [sigma_min, sigma_max]."""
+    if not options.self_adaptive:
+        return sigma
+    g = sigma.shape[-1]
+    tau0, tau = 1.0 / jnp.sqrt(2.0 * g), 1.0 / jnp.sqrt(2.0 * jnp.sqrt(g))
+    k0, k1 = jax.random.split(key)
+    common = jax.random.normal(k0, sigma.shape[:1] + (1,), sigma.dtype)
+    each = jax.random.normal(k1, sigma.shape, sigma.dtype)
+    return jnp.clip(sigma * jnp.exp(tau0 * common + tau * each), options.sigma_min, options.sigma_max)
+
+
+def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, options: GAOptions) -> jnp.ndarray:
+    """Each gene, with probability mutation_rate, plus N(0, (sigma x scale)^2)."""
+    if options.mutation_rate == 0 or options.mutation_scale == 0:
+        return x
+    k_which, k_step = jax.random.split(key)
+    which = jax.random.bernoulli(k_which, options.mutation_rate, x.shape)
+    step = jax.random.normal(k_step, x.shape, x.dtype) * sigma * scale
+    return x + jnp.where(which, step, 0.0)
+
+
+def enforce_bounds(x: jnp.ndarray, lower: jnp.ndarray, upper: jnp.ndarray, mode: str) -> jnp.ndarray:
+    """Genes back within [lower, upper]: clipped, or reflected off the bounds (any overshoot).
+
+    Reflection is periodic (x = upper + e -> upper - e, folding again past the other bound),
+    then clipped against rounding; a gene whose bounds are equal is that bound.
+    """
+    if mode == "reflect":
+        width = upper - lower
+        safe = jnp.where(width > 0, width, 1.0)
+        y = jnp.mod(x - lower, 2 * safe)
+        y = jnp.where(y > safe, 2 * safe - y, y)
+        inside = (x >= lower) & (x <= upper)  # untouched (x - lower + lower may round)
+        x = jnp.where(inside, x, jnp.where(width > 0, lower + y, lower))
+    return jnp.clip(x, lower, upper)

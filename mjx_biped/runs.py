@@ -1,0 +1,143 @@
+"""A run's directory: config.toml, history.csv, champion.json, summary.json, fitness.png, checkpoints/.
+
+Every file is written to a temp file in the same directory and renamed into place, so a
+reader (or a crash) never sees half a file. An existing run is never replaced unless the
+caller asks (`overwrite`), and then only the files a run writes are removed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mjx_biped import checkpoint
+from mjx_biped.errors import ConfigError
+from mjx_biped.ga.history import History
+
+FILE_MODE = 0o644
+ARTIFACTS = ("config.toml", "history.csv", "champion.json", "summary.json", "fitness.png")
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, FILE_MODE)  # mkstemp makes files private; a run's files are ordinary ones
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def jsonable(x: Any) -> Any:
+    """Strict-JSON values: arrays as lists, non-finite floats as the strings "inf", "-inf", "nan"."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return jsonable(x.item())
+    if isinstance(x, float) and not math.isfinite(x):
+        return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+    return x
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return repr(float(v))  # round-trips exactly; nan, inf as Python writes them
+
+
+class RunDir:
+    """The files of one run under `path`."""
+
+    def __init__(self, path: str | os.PathLike):
+        self.path = Path(path)
+        self.checkpoints = self.path / "checkpoints"
+
+    def holds_run(self) -> bool:
+        return self.path.is_dir() and (
+            any((self.path / a).exists() for a in ARTIFACTS) or bool(checkpoint.generations(self.checkpoints))
+        )
+
+    def prepare(self, resume: bool, overwrite: bool) -> None:
+        """Make the directory ready: refuse to replace a run unless `overwrite`; `resume` needs a checkpoint."""
+        if resume and overwrite:
+            raise ConfigError("--resume and --overwrite: choose one (continue the run, or replace it)")
+        if self.path.exists() and not self.path.is_dir():
+            raise ConfigError(f"--out: {self.path} exists and is not a directory")
+        if resume:
+            if not checkpoint.generations(self.checkpoints):
+                raise ConfigError(f"--resume: no checkpoint in {self.checkpoints}")
+            return
+        if self.holds_run():
+            if not overwrite:
+                raise ConfigError(
+                    f"{self.path} already holds a run; pass --overwrite to replace it, --resume to continue it, "
+                    "or --out DIR to write elsewhere"
+                )
+            for a in ARTIFACTS:
+                (self.path / a).unlink(missing_ok=True)
+            for g in checkpoint.generations(self.checkpoints):
+                checkpoint.path_for(self.checkpoints, g).unlink()
+        self.path.mkdir(parents=True, exist_ok=True)
+
+    def write_text(self, name: str, text: str) -> None:
+        write_atomic(self.path / name, text.encode())
+
+    def write_json(self, name: str, obj: Any) -> None:
+        self.write_text(name, json.dumps(jsonable(obj), indent=2, allow_nan=False) + "\n")
+
+    def write_history(self, history: History) -> None:
+        cols = history.columns
+        names = list(cols)
+        lines = [",".join(names)]
+        lines += [",".join(_cell(cols[c][i]) for c in names) for i in range(len(history))]
+        self.write_text("history.csv", "\n".join(lines) + "\n")
+
+    def write_plot(self, history: History, title: str) -> str | None:
+        """fitness.png (best, mean +- std, best ever per generation); returns a note if it could not."""
+        try:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+        except ImportError:
+            return "matplotlib is not installed: fitness.png skipped (pip install 'mjx-biped[plot]')"
+        c = history.columns
+        g = c["generation"]
+        fig = Figure(figsize=(7, 6), dpi=110)
+        FigureCanvasAgg(fig)
+        pop, top = fig.subplots(2, 1, sharex=True)
+        finite = lambda a: np.where(np.isfinite(a), a, np.nan)  # noqa: E731
+        mean, std = finite(c["fitness_mean"]), finite(c["fitness_std"])
+        pop.fill_between(g, mean - std, mean + std, alpha=0.2, label="mean +- std")
+        pop.plot(g, mean, label="mean")
+        pop.plot(g, finite(c["fitness_best"]), label="best")
+        pop.set(ylabel="fitness", title=title)
+        # the best on its own scale: its gains are often small next to the population's spread
+        top.plot(g, finite(c["fitness_best"]), "o-", ms=3, color="C1", label="best of the generation")
+        top.plot(g, finite(c["best_ever"]), "--", color="C2", label="best ever")
+        top.set(xlabel="generation", ylabel="best fitness")
+        for ax in (pop, top):
+            ax.grid(alpha=0.3)
+            ax.legend(loc="lower right")
+        fig.tight_layout()
+        fd, tmp = tempfile.mkstemp(dir=self.path, prefix=".fitness.png.", suffix=".tmp")
+        os.close(fd)
+        try:
+            fig.savefig(tmp, format="png")
+            os.chmod(tmp, FILE_MODE)
+            os.replace(tmp, self.path / "fitness.png")
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return None

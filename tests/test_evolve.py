@@ -1,0 +1,223 @@
+"""`run_evolution` and `mjx-biped evolve` on a tiny PD standing search in MJX (one compile, reused).
+
+The search starts from random gains; its champion must stand through the seed's push in a
+fresh episode. Same seed -> bit-identical run; resumed or interrupted runs -> bit-identical
+to an uninterrupted one; sinks are told everything; an existing run is never replaced.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import shutil
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+import jax
+import numpy as np
+import pytest
+
+from mjx_biped import experiment, model
+from mjx_biped.cli.main import main
+from mjx_biped.errors import ConfigError
+from mjx_biped.evaluate import score_jit
+from mjx_biped.ga.evolution import run_evolution
+from mjx_biped.ga.history import TIMING
+from mjx_biped.progress import Progress
+
+TINY = """
+[run]
+name = "tiny"
+seed = 0
+generations = 4
+population = 16
+
+[episode]
+duration = 0.6
+
+[disturbance]
+scenarios = [[{ force = 20000.0, start = 0.2, length = 0.001 }]]
+
+[genome]
+encoder = "pd"
+init = "random"
+
+[fitness]
+name = "standing"
+
+[log]
+checkpoint_every = 2
+"""
+
+
+class Recorder:
+    """A GenerationSink that keeps what it was told; optionally fails at a generation."""
+
+    def __init__(self, fail_at: int | None = None, error: type[BaseException] = RuntimeError):
+        self.started, self.records, self.closed = [], [], 0
+        self.fail_at, self.error = fail_at, error
+
+    def start(self, spec, mjcf, config_toml, metadata):
+        self.started.append((spec, mjcf, config_toml, metadata))
+
+    def generation(self, record):
+        self.records.append(record)
+        if record.generation == self.fail_at:
+            raise self.error("sink stops here")
+
+    def close(self):
+        self.closed += 1
+
+
+def deterministic(history) -> dict:
+    return {k: v for k, v in history.columns.items() if k not in TIMING}
+
+
+def assert_same_run(a, b) -> None:
+    da, db = deterministic(a.history), deterministic(b.history)
+    assert list(da) == list(db)
+    for k in da:
+        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
+    np.testing.assert_array_equal(a.history.champions, b.history.champions)
+    for x, y in zip(jax.tree_util.tree_leaves(a.state), jax.tree_util.tree_leaves(b.state), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+    assert a.champion == b.champion
+
+
+@pytest.fixture(scope="module")
+def tiny_file(tmp_path_factory):
+    p = tmp_path_factory.mktemp("exp") / "tiny.toml"
+    p.write_text(TINY)
+    return p
+
+
+@pytest.fixture(scope="module")
+def full(tiny_file, tmp_path_factory):
+    """The uninterrupted 4-generation run, with a recording sink."""
+    sink = Recorder()
+    out = tmp_path_factory.mktemp("runs") / "full"
+    return run_evolution(experiment.load(tiny_file), out, sinks=[sink]), sink
+
+
+def test_champion_stands_through_the_seed_push(full, tiny_file):
+    result, _ = full
+    exp = experiment.load(tiny_file)
+    h = result.history.columns
+    assert h["fitness_mean"][0] < h["fitness_best"][0] - 1.0  # the random start has fallers
+    assert h["fitness_mean"][-1] > h["fitness_mean"][0]  # and selection removes them
+    genome = np.asarray(result.champion["genome"], np.float32)
+    ctrl = jax.tree_util.tree_map(lambda a: a[None], exp.encoder.decode(genome))
+    fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective)
+    assert bool(metrics.alive[0, 0]) and not bool(metrics.diverged[0, 0])
+    assert float(metrics.time_alive[0, 0]) == pytest.approx(exp.objective.episode.duration, rel=1e-3)
+    # the fresh episode scores what the GA recorded for it
+    assert float(fit[0]) == result.champion["fitness"]
+
+
+def test_same_seed_is_bit_identical(full, tiny_file, tmp_path):
+    again = run_evolution(experiment.load(tiny_file), tmp_path / "again")
+    assert_same_run(full[0], again)
+    read = lambda d, f: (d / f).read_text()  # noqa: E731
+    assert read(full[0].out_dir, "champion.json") == read(tmp_path / "again", "champion.json")
+
+
+def test_resume_is_bit_identical(full, tiny_file, tmp_path):
+    half = experiment.load(tiny_file, ["run.generations=2"])
+    run_evolution(half, tmp_path / "r")
+    resumed = run_evolution(experiment.load(tiny_file), tmp_path / "r", resume=True)
+    assert_same_run(full[0], resumed)
+    assert resumed.summary["resumed_from"] == 2
+    # a run cut at its last checkpoint (gen 2 of 4) resumes to the same end
+    cut = tmp_path / "cut"
+    shutil.copytree(full[0].out_dir, cut)
+    (cut / "checkpoints" / "gen_000004.npz").unlink()
+    assert_same_run(full[0], run_evolution(experiment.load(tiny_file), cut, resume=True))
+
+
+def test_interrupted_run_checkpoints_and_resumes(full, tiny_file, tmp_path):
+    sink = Recorder(fail_at=2, error=KeyboardInterrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_evolution(experiment.load(tiny_file), tmp_path / "i", sinks=[sink])
+    assert sink.closed == 1
+    summary = json.loads((tmp_path / "i" / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["generations_done"] == 3
+    after = Recorder()
+    resumed = run_evolution(experiment.load(tiny_file), tmp_path / "i", sinks=[after], resume=True)
+    assert_same_run(full[0], resumed)
+    assert [r.generation for r in after.records] == [3]
+    assert after.started[0][3]["resumed_from"] == "3"
+
+
+def test_sinks_are_told_everything(full, tiny_file):
+    result, sink = full
+    exp = experiment.load(tiny_file)
+    assert len(sink.started) == 1 and sink.closed == 1
+    spec, mjcf, config_toml, metadata = sink.started[0]
+    assert spec.gene_names == exp.encoder.gene_names and spec.objective == exp.objective and spec.seed == 0
+    assert "<mujoco" in mjcf and config_toml == exp.toml()
+    assert all(isinstance(v, str) for v in metadata.values()) and metadata["fingerprint"] == exp.fingerprint()
+    assert [r.generation for r in sink.records] == [0, 1, 2, 3]
+    h = result.history.columns
+    for r in sink.records:
+        assert r.fitness == h["fitness_best"][r.generation]
+        assert r.best_ever_fitness == h["best_ever"][r.generation]
+        np.testing.assert_array_equal(r.genome, result.history.champions[r.generation])
+        assert r.controller.K.shape == (1, 6, 12) and r.metrics["alive"].shape == (1,)
+        assert set(r.terms) == set(exp.objective.fitness.default_weights)
+        assert r.stats["generation"] == r.generation and "steps_per_s" in r.stats
+
+
+def test_a_failing_sink_still_closes_every_sink(tiny_file, tmp_path):
+    good, bad = Recorder(), Recorder(fail_at=0)
+    with pytest.raises(RuntimeError, match="sink stops here"):
+        run_evolution(experiment.load(tiny_file), tmp_path / "f", sinks=[good, bad])
+    assert good.closed == 1 and bad.closed == 1
+
+
+def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert main(["evolve", str(tiny_file), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "gen 4/4  best" in printed and "steps/s  ETA" in printed and "best fitness" in printed
+    names = {p.name for p in out.iterdir()}
+    assert {"config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "checkpoints"} <= names
+    assert not [n for n in names if n.startswith(".")]  # no temp files
+    exp = experiment.load(tiny_file)
+    written = experiment.resolve(tomllib.loads((out / "config.toml").read_text()))
+    assert written.fingerprint() == exp.fingerprint()
+    rows = (out / "history.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[0].startswith("generation,fitness_best,fitness_mean,fitness_std")
+    champ = json.loads((out / "champion.json").read_text())
+    assert champ["gene_names"] == list(exp.encoder.gene_names) and len(champ["genome"]) == 6
+    assert np.asarray(champ["controller"]["K"]).shape == (1, 6, 12)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet"]) == 2
+    assert "already holds a run; pass --overwrite" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet", "--set", "ga.elitism=3", "--resume"]) == 2
+    assert "--resume: the experiment differs" in capsys.readouterr().err
+    assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet", "--overwrite"]) == 0
+    assert (out / "history.csv").read_text() != before["history.csv"].decode()  # rewritten (wall times)
+    assert main(["evolve", str(tiny_file), "--out", str(tmp_path / "none"), "--quiet", "--resume"]) == 2
+
+
+def test_resume_and_overwrite_together_is_an_error(tiny_file, tmp_path):
+    with pytest.raises(ConfigError, match="choose one"):
+        run_evolution(experiment.load(tiny_file), tmp_path, resume=True, overwrite=True)
+
+
+def test_progress_bar_and_lines():
+    buf = io.StringIO()
+    p = Progress(10, stream=buf, live=True)
+    p.generation(4, 1.5, 0.5, 2.0, 1e5, 75.0)
+    p.message("note")
+    p.close()
+    text = buf.getvalue()
+    assert text.startswith("\r[##########..........] gen  5/10  best 1.5  mean 0.5") and "ETA 1m15s" in text
+    assert "\nnote\n" in text
+    buf = io.StringIO()
+    Progress(3, stream=buf, live=False).generation(2, -float("inf"), float("nan"), 1.0, 10.0, 0.0)
+    assert buf.getvalue() == "gen 3/3  best -inf  mean nan  best ever 1  10 steps/s  ETA 0s\n"
