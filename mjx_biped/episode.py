@@ -110,6 +110,7 @@ class _Carry:
     prev_com: jnp.ndarray  # (2,)
     prev_vel: jnp.ndarray  # (2,) COM velocity over the previous step
     torque: jnp.ndarray
+    n_alive: jnp.ndarray  # int32 steps alive: time_alive = n_alive * dt, exact (no float32 drift)
 
 
 def initial_data(biped: Biped, qpos: jnp.ndarray | None = None, qvel: jnp.ndarray | None = None) -> mjx.Data:
@@ -176,7 +177,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         alive=m.alive & ~fell,
         fall_time=jnp.where(fell, t + dt, m.fall_time),
         diverged=m.diverged | (live & ~finite),
-        time_alive=integ(m.time_alive, jnp.float32(1)),
+        time_alive=(c.n_alive + live) * jnp.float32(dt),
         torque_sq=integ(m.torque_sq, acting**2),
         torque_peak=jnp.where(live, jnp.maximum(m.torque_peak, jnp.abs(acting)), m.torque_peak),
         pose_err_sq=integ(m.pose_err_sq, jnp.sum(x[:6] ** 2)),
@@ -197,7 +198,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         last_unsettled=jnp.where(live & unsettled, t + dt, m.last_unsettled),
         final_state=jnp.where(live, seed_state(d_new), m.final_state),
     )
-    return _Carry(d_new, cstate, m, contacts, anchor, com, vel, acting)
+    return _Carry(d_new, cstate, m, contacts, anchor, com, vel, acting, c.n_alive + live)
 
 
 def _frame(biped: Biped, c: _Carry) -> Trajectory:
@@ -254,6 +255,7 @@ def episode(
         com,
         jnp.zeros(2),
         jnp.zeros(6),
+        jnp.int32(0),
     )
     step = functools.partial(_step, biped, ctrl, pushes, cfg)
 
