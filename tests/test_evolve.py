@@ -184,6 +184,10 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
     assert "gen 4/4  best" in printed and "steps/s  ETA" in printed and "best fitness" in printed
     names = {p.name for p in out.iterdir()}
     assert {"config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "checkpoints"} <= names
+    assert "champions.mcap" in names
+    # the CLI's MCAP log replays from the file alone, bit-identically, for the last champion
+    assert main(["replay", str(out / "champions.mcap")]) == 0
+    assert "bit-identical" in capsys.readouterr().out.lower()
     assert not [n for n in names if n.startswith(".")]  # no temp files
     exp = experiment.load(tiny_file)
     written = experiment.resolve(tomllib.loads((out / "config.toml").read_text()))

@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 from mjx_biped import experiment
 from mjx_biped.champion import GenerationSink
+from mjx_biped.errors import ConfigError
 from mjx_biped.ga.evolution import run_evolution
+from mjx_biped.log import LOG_NAME, ChampionLogger
 from mjx_biped.progress import Progress, duration
 
 DEFAULT_ROOT = "results/runs"
@@ -25,13 +28,18 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing run in the output directory")
     p.add_argument("--out", help=f"run directory (default {DEFAULT_ROOT}/<run.name>)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--no-mcap", action="store_true", help=f"do not log champions to <run>/{LOG_NAME}")
+    p.add_argument(
+        "--scene-scenarios", type=int, default=4, metavar="N",
+        help="scenarios drawn as Foxglove scenes per champion (default 4; 0: exact trajectories only)",
+    )  # fmt: skip
     return p
 
 
 def command(args: argparse.Namespace) -> str:
     """The command line that makes this run (for the logs' metadata)."""
     parts = ["mjx-biped", "evolve", args.experiment, *(f"--set {o}" for o in args.overrides)]
-    parts += [f"--{f}" for f in ("resume", "overwrite", "quiet") if getattr(args, f)]
+    parts += [f"--{f.replace('_', '-')}" for f in ("resume", "overwrite", "quiet", "no_mcap") if getattr(args, f)]
     return " ".join(parts + ([f"--out {args.out}"] if args.out else []))
 
 
@@ -39,6 +47,18 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     exp = experiment.load(args.experiment, args.overrides)
     out = args.out or f"{DEFAULT_ROOT}/{exp.name}"
     progress = Progress(exp.generations, quiet=args.quiet)
+    if args.scene_scenarios < 0:
+        raise ConfigError(f"--scene-scenarios: must be >= 0, got {args.scene_scenarios}")
+    if not args.no_mcap:
+        # the champion of every generation, with its re-simulated trajectory, in one crash-safe MCAP
+        logger = ChampionLogger(
+            Path(out) / LOG_NAME,
+            record_dt=exp.log.record_every * exp.biped.timestep,
+            scene_scenarios=args.scene_scenarios,
+            overwrite=args.overwrite,
+            resume=args.resume,
+        )
+        sinks = [logger, *sinks]
     progress.message(
         f"{exp.name}: {exp.encoder.name} genome ({exp.encoder.size} genes), {exp.objective.fitness.name} fitness, "
         f"population {exp.population}, {exp.generations} generations, {exp.scenarios.force.shape[0]} scenario(s) "

@@ -19,8 +19,20 @@ CONTROLLERS = ("pd", "lqr")
 def add_parser(sub, name: str) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help="largest 1 ms push a standing controller survives, settling, torques")
     p.add_argument("--controller", default="pd", help=f"one of {', '.join(CONTROLLERS)} (default pd)")
-    p.add_argument("--kp", type=non_negative("--kp"), default=1000.0, help="PD Kp on every joint (default 1000)")
-    p.add_argument("--kd", type=non_negative("--kd"), default=100.0, help="PD Kd on every joint (default 100)")
+    p.add_argument(
+        "--kp",
+        type=non_negative("--kp"),
+        nargs="+",
+        default=[1000.0],
+        help="PD Kp: one value for every joint, 3 (ankle knee hip, both legs) or 6 (default 1000)",
+    )
+    p.add_argument(
+        "--kd",
+        type=non_negative("--kd"),
+        nargs="+",
+        default=[100.0],
+        help="PD Kd: 1, 3 or 6 values as --kp (default 100)",
+    )
     p.add_argument("--gains", help="LQR gains JSON written by `mjx-biped lqr` (default: design it now)")
     p.add_argument("--max-impulse", type=positive("--max-impulse"), default=100.0, help="N s (default 100)")
     p.add_argument("--impulse-step", type=positive("--impulse-step"), default=1.0, help="N s (default 1)")
@@ -36,7 +48,8 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
 
 def controller_for(args: argparse.Namespace, bcfg: model.BipedConfig) -> controllers.Controller:
     if args.controller == "pd":
-        return controllers.pd(args.kp, args.kd)
+        one = lambda v: v[0] if len(v) == 1 else v  # noqa: E731
+        return controllers.pd(one(args.kp), one(args.kd))
     if args.controller == "lqr":
         from mjx_biped import lqr
 

@@ -1,0 +1,63 @@
+"""`mjx-biped replay RUN.mcap`: re-simulate a logged champion from the log alone and check it.
+
+Exit 0: the replay matches the log (bit-identical on MJX on the writing backend, within
+tolerance on native MuJoCo); 1: it does not; 2: the log is missing, damaged or not ours.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from mjx_biped.errors import ConfigError
+
+
+def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(name, help="replay a logged champion and check it against the log",
+                              description=__doc__.split("\n")[0])  # fmt: skip
+    p.add_argument("log", help="a champions.mcap, or the run directory holding one")
+    p.add_argument("--generation", type=int, default=None, help="generation to replay (default: the last complete)")
+    p.add_argument("--backend", choices=("mjx", "native"), default="mjx")
+    p.add_argument("--render", metavar="OUT", default=None, help="write a video of the replay (.gif or .mp4)")
+    p.add_argument("--plot", metavar="OUT.png", default=None, help="plot joint angles and torques of the replay")
+    p.add_argument("--scenario", type=int, default=0, help="scenario to render/plot (default 0)")
+    p.add_argument("--fps", type=int, default=20, help="video frames per second (default 20)")
+    p.add_argument(
+        "--renderer",
+        choices=("auto", "mujoco", "stick"),
+        default="auto",
+        help="auto: MuJoCo's renderer if OpenGL is available (MUJOCO_GL=egl), else a stick figure",
+    )
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from mjx_biped import plot, render, replay
+    from mjx_biped.log import read_log
+
+    if args.render is not None:
+        render.check_output(args.render)  # fail before simulating: bad suffix, no ffmpeg for .mp4
+    if args.plot is not None and not args.plot.endswith(".png"):
+        raise ConfigError(f"--plot: expected a .png path, got {args.plot!r}")
+    log = read_log(args.log)
+    result = replay.replay(log, args.generation, args.backend)
+    for line in replay.summary_lines(log, result):
+        print(line)
+    n = len(result.trajectories)
+    if not 0 <= args.scenario < n:
+        raise ConfigError(f"--scenario: {args.scenario} is not one of the {n} scenarios (0..{n - 1})")
+    traj = result.trajectories[args.scenario]
+    if args.render is not None:
+        _, nm = replay.rebuild(log)[1:]
+        used = render.video(nm, traj["qpos"], traj["time"], args.render, fps=args.fps, renderer=args.renderer,
+                            title=f"generation {result.generation}, scenario {args.scenario}")  # fmt: skip
+        print(f"wrote {args.render} ({used})")
+    if args.plot is not None:
+        plot.joints(traj, args.plot, title=f"{log.path.name}: generation {result.generation}, "
+                                            f"scenario {args.scenario} ({args.backend})")  # fmt: skip
+        print(f"wrote {args.plot}")
+    if not result.ok:
+        failed = ", ".join(c.name for c in result.checks if not c.ok)
+        print(f"error: replay does not match the log ({failed})", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,312 @@
+"""`ChampionLogger`: the GenerationSink that writes a run's champions to one MCAP file.
+
+Crash-safe: the preamble (header, attachments, metadata, schemas and channels) and then
+each generation are flushed as whole chunks and fsynced before `start` / `generation`
+return, each generation ending with a `/generation_end` marker that counts its messages.
+A run killed at any moment leaves a file whose complete generations `reader.read_log`
+recovers; `close` adds MCAP's summary and footer.
+
+Each champion is re-simulated with `evaluate.champion_episodes` from the controller and
+spec exactly as they are stored in the file (decoded from their JSON), on the CPU, from
+the attached MJCF: what replay does, so replay reproduces it bit for bit on a CPU. A
+champion whose controller is bit-identical to the last re-simulated one (elitism) is not
+simulated again: its summary repeats that one's and names the generation holding its
+frames and trajectory (`trajectory_generation`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.metadata
+import json
+import os
+import platform
+from pathlib import Path
+
+import jax
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from mjx_biped import evaluate, model
+from mjx_biped.champion import ChampionRecord, GenerationSink, RunSpec
+from mjx_biped.errors import LogError
+from mjx_biped.log import frames, layout
+from mjx_biped.log.reader import RunLog, read_log
+from mjx_biped.log.spec_io import (
+    controller_from_dict,
+    controller_to_dict,
+    dumps,
+    jsonable,
+    loads,
+    spec_from_dict,
+    spec_to_dict,
+)
+
+_VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "mcap", "mjx-biped")
+
+
+# the modules a champion's episodes and fitness are computed by: their source, hashed,
+# tells replay whether a mismatch may come from changed code rather than a damaged log
+_SIM_MODULES = ("mjx_biped.model", "mjx_biped.coords", "mjx_biped.controllers", "mjx_biped.disturbance",
+                "mjx_biped.episode", "mjx_biped.evaluate", "fitness.base")  # fmt: skip
+
+
+def code_digest(fitness_module: str) -> str:
+    """sha256 (first 16 hex digits) of the simulation modules' and the fitness module's source."""
+    h = hashlib.sha256()
+    for name in (*_SIM_MODULES, fitness_module):
+        h.update(name.encode())
+        h.update(Path(importlib.import_module(name).__file__).read_bytes())
+    return h.hexdigest()[:16]
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in _VERSIONS:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+class ChampionLogger(GenerationSink):
+    """Writes `path` (e.g. RUN_DIR/champions.mcap); an existing file is an error unless `overwrite`
+    or `resume`.
+
+    record_dt: seconds between recorded frames (rounded to whole steps); scene_scenarios:
+    how many scenarios get per-frame messages (all get their exact trajectory);
+    device: where champions are re-simulated ("cpu": reproducible on any CPU machine);
+    resume: continue an existing log of the same run (see `_carry_over`).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        record_dt: float = 0.01,
+        scene_scenarios: int = 4,
+        overwrite: bool = False,
+        device: str = "cpu",
+        fsync: bool = True,
+        resume: bool = False,
+    ):
+        if not record_dt > 0:
+            raise LogError(f"log.record_dt: must be > 0 seconds, got {record_dt}")
+        self.path, self.record_dt, self.scene_scenarios = Path(path), float(record_dt), int(scene_scenarios)
+        self.overwrite, self.device_kind, self.fsync, self.resume = overwrite, device, fsync, resume
+        self._previous: RunLog | None = None  # the log being resumed, until its generations are copied
+        self._file = None
+        self._writer: Writer | None = None
+        self._count = 0  # messages of the generation being written
+        self._last: tuple[str, dict] | None = None  # the last re-simulated controller and its summary
+        self._last_generation: int | None = None
+
+    # ---- GenerationSink ----
+
+    def start(self, spec: RunSpec, mjcf: str, config_toml: str, metadata: dict[str, str]) -> None:
+        if self._writer is not None:
+            raise LogError(f"{self.path}: the logger was already started")
+        if not self.path.parent.is_dir():
+            raise LogError(f"{self.path}: directory {str(self.path.parent)!r} does not exist")
+        spec_json = dumps(spec_to_dict(spec))
+        # simulate what the file holds: the spec as decoded from its own JSON
+        self._spec = spec_from_dict(loads(spec_json, layout.SPEC))
+        try:
+            self._device = jax.devices(self.device_kind)[0]
+        except RuntimeError:
+            raise LogError(f"log.device: no {self.device_kind!r} device here") from None
+        with jax.default_device(self._device):
+            self._biped = model.load(self._spec.biped, xml=mjcf)
+        self._native = model.native_model(self._spec.biped, xml=mjcf)
+        dt = self._spec.biped.timestep
+        self._record_every = max(1, round(self.record_dt / dt))
+        self._duration = self._spec.objective.episode.duration
+        self._span = layout.span_ns(self._duration)
+        n_scen = int(self._spec.scenarios.force.shape[0])
+        self._lanes = list(range(min(n_scen, max(self.scene_scenarios, 0))))
+        self._drawer = frames.FrameDrawer(self._native, self._spec, self._record_every)
+
+        if self.resume and self.path.exists():
+            self._previous = read_log(self.path)  # unreadable: a LogError, and the file is left alone
+            self._check_resumable(spec_json, mjcf)
+        target = self._resume_path() if self._previous else self.path
+        try:
+            self._file = open(target, "wb" if self.overwrite or self._previous else "xb")
+        except FileExistsError:
+            raise LogError(f"{self.path}: exists; a log is never overwritten (remove it, or a new run dir)") from None
+        w = self._writer = Writer(self._file, chunk_size=1 << 30, compression=CompressionType.ZSTD)
+        w.start(layout.PROFILE, layout.LIBRARY)
+        texts = {layout.MJCF: mjcf, layout.CONFIG_TOML: config_toml, layout.SPEC: spec_json}
+        for name, media in layout.ATTACHMENTS.items():
+            w.add_attachment(0, 0, name, media, texts[name].encode())
+        meta = {
+            "seed": str(spec.seed),
+            "timestep": repr(dt),
+            "record_every": str(self._record_every),
+            "backend": self._device.platform,
+            "device": self._device.device_kind,
+            "code_sha256": code_digest(type(self._spec.objective.fitness).__module__),
+            **package_versions(),
+            **{str(k): str(v) for k, v in metadata.items()},
+        }
+        w.add_metadata(layout.METADATA, meta)
+        self._channels = {}
+        for topic, schema_name in layout.SCHEMAS.items():
+            sid = w.register_schema(schema_name, "jsonschema", layout.schema_text(schema_name).encode())
+            topics = [topic.format(e=e) for e in self._lanes] if "{e}" in topic else [topic]
+            for t in topics:
+                self._channels[t] = w.register_channel(t, "json", sid)
+        run = {
+            "name": spec.name,
+            "seed": int(spec.seed),
+            "scenarios": n_scen,
+            "logged_scenarios": len(self._lanes),
+            "record_every": self._record_every,
+            "timestep": dt,
+            "duration": self._duration,
+            "generation_span_ns": self._span,
+        }
+        self._put(layout.RUN, 0, run)
+        self._durable()
+
+    def generation(self, record: ChampionRecord) -> None:
+        if self._writer is None:
+            raise LogError(f"{self.path}: generation() before start() or after close()")
+        g = int(record.generation)
+        if g < 0:
+            raise LogError(f"generation: must be >= 0, got {g}")
+        self._carry_over(g)
+        if self._last_generation is not None and g <= self._last_generation:
+            raise LogError(f"generation {g} after generation {self._last_generation}: generations must increase")
+        champion = {
+            "generation": g,
+            "genome": np.asarray(record.genome),
+            "gene_names": list(self._spec.gene_names),
+            "controller": controller_to_dict(record.controller),
+            "fitness": float(record.fitness),
+            "terms": {k: float(v) for k, v in record.terms.items()},
+            "best_ever_fitness": float(record.best_ever_fitness),
+            "stats": {k: float(v) for k, v in record.stats.items()},
+            "metrics": {k: np.asarray(v) for k, v in record.metrics.items()},
+        }
+        champion = jsonable(champion)
+        base, end = g * self._span, g * self._span + round(self._duration * 1e9)
+        self._count = 0
+        self._put(layout.CHAMPION, base, champion)
+        key = json.dumps(champion["controller"])
+        if self._last is not None and self._last[0] == key and g > self._last[1]["generation"]:
+            # the same controller re-simulates bit-identically: point at its episodes, skip the work
+            resim = {**self._last[1], "generation": g, "ga_fitness": champion["fitness"]}
+        else:
+            resim = self._resimulate(g, base, end, champion)
+            self._last = (key, resim)
+        fitness = {
+            "generation": g,
+            "fitness": champion["fitness"],
+            "resim_fitness": resim["fitness"],
+            "best_ever_fitness": champion["best_ever_fitness"],
+            "stats": champion["stats"],
+        }
+        self._put(layout.FITNESS, end, fitness)
+        self._put(layout.SUMMARY, end, resim)
+        self._put(layout.GENERATION_END, end, {"generation": g, "messages": self._count})
+        self._durable()
+        self._last_generation = g
+
+    def _resimulate(self, g: int, base: int, end: int, champion: dict) -> dict:
+        """Re-simulate the champion as stored; log its frames and trajectory; return its summary."""
+        with jax.default_device(self._device):
+            ctrl = controller_from_dict(champion["controller"])
+            out = evaluate.champion_episodes(
+                self._biped, ctrl, self._spec.scenarios, self._spec.objective, self._record_every
+            )
+            fit, terms, metrics, traj = jax.device_get(out)
+        for topic, ns, msg in self._drawer.messages(g, base, traj, self._lanes):
+            self._put(topic, ns, msg)
+        for msg in frames.trajectory_messages(g, traj, self._record_every):
+            self._put(layout.TRAJECTORY, end, msg)
+        return {
+            "generation": g,
+            "fitness": jsonable(float(fit)),
+            "terms": jsonable({k: float(v) for k, v in terms.items()}),
+            "ga_fitness": champion["fitness"],
+            "record_every": self._record_every,
+            "frames": int(np.asarray(traj.time).shape[1]),
+            "trajectory_generation": g,
+            "backend": self._device.platform,
+            "device": self._device.device_kind,
+            "metrics": frames.metrics_dict(metrics),
+        }
+
+    def close(self) -> None:
+        if self._writer is None:
+            return
+        self._carry_over(None)
+        self._writer.finish()
+        self._durable()
+        self._file.close()
+        self._writer = self._file = None
+
+    # ---- resuming ----
+
+    def _resume_path(self) -> Path:
+        return self.path.with_name(f".{self.path.name}.resuming")
+
+    def _check_resumable(self, spec_json: str, mjcf: str) -> None:
+        prev = self._previous
+        same = {
+            "run spec": prev.spec_json == loads(spec_json, layout.SPEC),
+            "MJCF": prev.mjcf == mjcf,
+            "record_dt": prev.run["record_every"] == self._record_every,
+            "scene_scenarios": prev.run["logged_scenarios"] == len(self._lanes),
+        }
+        differ = [k for k, ok in same.items() if not ok]
+        if differ:
+            raise LogError(f"{self.path}: cannot resume a log of another run: its {', '.join(differ)} differ")
+
+    def _carry_over(self, first_new: int | None) -> None:
+        """Copy the resumed log's complete generations before `first_new` (all: None) into the
+        new file, then put it in the old one's place; generations from `first_new` on are the
+        resumed run's to write again (the GA re-runs them from its checkpoint)."""
+        prev, self._previous = self._previous, None
+        if prev is None:
+            return
+        for g in sorted(prev.generations):
+            if first_new is not None and g >= first_new:
+                break
+            for topic, ns, data in prev.raw_messages(g):
+                if topic not in self._channels:
+                    raise LogError(f"{prev.path}: generation {g} has a message on {topic!r}, unknown to this log")
+                self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
+            self._writer.flush()
+            k = prev.get(g).summary["trajectory_generation"]
+            self._last = (json.dumps(prev.get(k).champion["controller"]), prev.get(k).summary)
+            self._last_generation = g
+        self._durable()
+        os.replace(self._resume_path(), self.path)
+        if self.fsync:
+            fd = os.open(self.path.parent, os.O_RDONLY)
+            try:
+                os.fsync(fd)  # the rename itself
+            finally:
+                os.close(fd)
+
+    # ---- helpers ----
+
+    def _put(self, topic: str, ns: int, msg: dict) -> None:
+        # messages are plain JSON values already (jsonable'd where a value may be non-finite)
+        data = json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+        self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
+        self._count += 1
+
+    def _durable(self) -> None:
+        self._writer.flush()  # the chunk in progress, as one whole chunk
+        if self.fsync:
+            os.fsync(self._file.fileno())
+
+    def __enter__(self) -> ChampionLogger:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,239 @@
+"""Replay a logged champion from the log alone and check it against the log.
+
+The model comes from the attached MJCF, the episode, fitness and scenarios from the
+attached RunSpec, the controller from the generation's `/champion` message. On MJX on
+the backend that wrote the log (the logger re-simulates on CPU) fitness, every term and
+metric, and every trajectory frame must be bit-identical; on another backend, or on
+native MuJoCo (float64, `native.rollout`), the trajectory must agree within
+`NATIVE_TOLERANCE` (measured: 3.6e-5 m/rad qpos, 2.1e-3 qvel for PD standing under the
+seed's push over 3 s; see results/replay.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import mujoco
+import numpy as np
+
+from mjx_biped import evaluate, model, native
+from mjx_biped.champion import RunSpec
+from mjx_biped.controllers import Controller
+from mjx_biped.episode import broadcast
+from mjx_biped.errors import BipedError, LogError
+from mjx_biped.log.frames import TRAJECTORY_FIELDS
+from mjx_biped.log.reader import RunLog
+from mjx_biped.log.spec_io import controller_from_dict, number
+from mjx_biped.log.writer import code_digest, package_versions
+
+BACKENDS = ("mjx", "native")
+# float32 MJX against float64 native MuJoCo, frames where both are standing
+NATIVE_TOLERANCE = {"qpos": 1e-3, "qvel": 0.05, "fall_time": 0.02}
+
+
+@dataclasses.dataclass(frozen=True)
+class Check:
+    name: str
+    ok: bool
+    detail: str
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayResult:
+    generation: int
+    backend: str  # mjx | native
+    exact: bool  # checked bit for bit (else within NATIVE_TOLERANCE)
+    logged: dict  # the generation's /summary
+    fitness: float | None  # replayed (None on native: the metrics are MJX's)
+    terms: dict[str, float]
+    scenarios: list[dict]  # per scenario: alive, fall_time, steps, touchdowns
+    trajectories: list[dict[str, np.ndarray]]  # replayed, per scenario
+    checks: list[Check]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+
+def rebuild(log: RunLog) -> tuple[RunSpec, model.Biped, mujoco.MjModel]:
+    """The run's spec, MJX biped and native model, from the log's attachments only."""
+    spec = log.spec()
+    try:
+        return spec, model.load(spec.biped, xml=log.mjcf), model.native_model(spec.biped, xml=log.mjcf)
+    except (ValueError, mujoco.FatalError) as e:
+        raise LogError(f"{log.path}: the attached MJCF does not load ({e})") from None
+
+
+def champion_controller(log: RunLog, generation: int) -> Controller:
+    try:
+        return controller_from_dict(log.get(generation).champion["controller"], "champion.controller")
+    except BipedError as e:
+        raise LogError(f"{log.path}: generation {generation}: {e}") from None
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))
+
+
+def _equal(a: float, b: float) -> bool:
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def _scenarios(alive, fall_time, steps=None, touchdowns=None) -> list[dict]:
+    out = []
+    for e in range(len(alive)):
+        s = {"alive": bool(alive[e]), "fall_time": float(fall_time[e])}
+        if steps is not None:
+            s.update(steps=int(steps[e]), touchdowns=[int(v) for v in touchdowns[e]])
+        out.append(s)
+    return out
+
+
+def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
+    s = log.get(g).summary
+    platform = s["backend"]
+    try:
+        device = jax.devices(platform)[0]
+    except RuntimeError:
+        device = jax.devices("cpu")[0]
+    exact = device.platform == platform and device.device_kind == s["device"]
+    with jax.default_device(device):
+        out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, s["record_every"])
+        fit, terms, m, traj = jax.device_get(out)
+    trajs = [{k: np.asarray(getattr(traj, k))[e] for k in TRAJECTORY_FIELDS} for e in range(len(logged_traj))]
+    checks = []
+    logged_fit = number(s["fitness"], "summary.fitness")
+    if exact:
+        checks.append(
+            Check("fitness", _equal(float(fit), logged_fit), f"replayed {float(fit)!r}, logged {logged_fit!r}")
+        )
+        logged_terms = {k: number(v, f"summary.terms.{k}") for k, v in s["terms"].items()}
+        bad = sorted(set(terms) ^ set(logged_terms))
+        bad += [k for k, v in terms.items() if k in logged_terms and not _equal(float(v), logged_terms[k])]
+        checks.append(Check("terms", not bad, f"differ: {bad}" if bad else "equal"))
+        logged_m, fields = s["metrics"], type(m).__dataclass_fields__
+        bad = sorted(set(fields) ^ set(logged_m))
+        bad += [k for k in fields if k in logged_m and not _same(getattr(m, k), _metric(logged_m[k], getattr(m, k)))]
+        checks.append(Check("metrics", not bad, f"differ: {bad}" if bad else "equal"))
+        bad = [f"s{e}.{k}" for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)) for k in TRAJECTORY_FIELDS
+               if not _same(a[k], b[k])]  # fmt: skip
+        checks.append(Check("trajectory", not bad, f"differ: {bad[:6]}" if bad else "bit-identical"))
+    else:
+        checks += _close(trajs, logged_traj, np.asarray(m.alive), np.asarray(m.fall_time), log, g)
+    scen = _scenarios(np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps), np.asarray(m.touchdowns))
+    return exact, float(fit), {k: float(v) for k, v in terms.items()}, scen, trajs, checks
+
+
+def _metric(value, like) -> np.ndarray:
+    """A logged metrics field (JSON lists) as an array of the replayed field's dtype."""
+    like = np.asarray(like)
+    try:
+        a = np.asarray(_numbers(value), dtype=np.float64)
+        return a.astype(like.dtype) if a.shape == like.shape else a
+    except (TypeError, ValueError):
+        return np.zeros(0)
+
+
+def _numbers(v):
+    if isinstance(v, list):
+        return [_numbers(x) for x in v]
+    return {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}.get(v, v) if isinstance(v, str) else v
+
+
+def _close(trajs, logged_traj, alive, fall_time, log: RunLog, g: int) -> list[Check]:
+    """Within NATIVE_TOLERANCE: fall outcome, fall time, qpos/qvel while both stand."""
+    s = log.get(g).summary
+    logged_alive = np.array([bool(v) for v in s["metrics"]["alive"]])
+    logged_fall = np.array([number(v, "summary.metrics.fall_time") for v in s["metrics"]["fall_time"]])
+    checks = [Check("fall outcome", bool(np.array_equal(alive, logged_alive)), f"alive {alive.tolist()}, "
+                    f"logged {logged_alive.tolist()}")]  # fmt: skip
+    dfall = float(np.max(np.abs(fall_time - logged_fall)))
+    tol = NATIVE_TOLERANCE
+    checks.append(
+        Check("fall time", dfall <= tol["fall_time"], f"max diff {dfall:.3g} s (tolerance {tol['fall_time']})")
+    )
+    for k in ("qpos", "qvel"):
+        worst = 0.0
+        for a, b in zip(trajs, logged_traj, strict=True):
+            both = np.asarray(a["alive"], bool) & np.asarray(b["alive"], bool)
+            if both.any():
+                worst = max(worst, float(np.max(np.abs(np.asarray(a[k])[both] - np.asarray(b[k])[both]))))
+        checks.append(Check(k, worst <= tol[k], f"max diff {worst:.3g} (tolerance {tol[k]})"))
+    return checks
+
+
+def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
+    s = log.get(g).summary
+    cfg = dataclasses.replace(spec.objective.episode, record_every=s["record_every"])
+    ctrls, pushes = broadcast(ctrl, spec.scenarios)
+    r = native.rollout(nm, spec.biped, ctrls, pushes, cfg, nthread=1)
+    if r.qpos is None or r.qpos.shape[1] != logged_traj[0]["qpos"].shape[0]:
+        raise LogError(f"{log.path}: native replay recorded a different number of frames than the log")
+    trajs = []
+    for e in range(len(logged_traj)):
+        n = r.qpos.shape[1]
+        fell_at = r.fall_time[e] if not r.alive[e] else math.inf
+        alive = r.time[:n] < fell_at  # the native peer records no per-frame alive flag
+        trajs.append({"time": r.time, "qpos": r.qpos[e], "qvel": r.qvel[e], "torque": r.torque[e],
+                      "contacts": r.contacts[e], "alive": alive})  # fmt: skip
+    checks = _close(trajs, logged_traj, r.alive, r.fall_time, log, g)
+    return False, None, {}, _scenarios(r.alive, r.fall_time), trajs, checks
+
+
+def replay(log: RunLog, generation: int | None = None, backend: str = "mjx") -> ReplayResult:
+    """Re-simulate generation `generation` (default: the last complete one) and check it."""
+    if backend not in BACKENDS:
+        raise LogError(f"--backend: {backend!r}; valid: {', '.join(BACKENDS)}")
+    gen = log.get(generation)
+    g = gen.generation
+    spec, biped, nm = rebuild(log)
+    ctrl = champion_controller(log, g)
+    logged_traj = log.trajectories(g)
+    if len(logged_traj) != int(spec.scenarios.force.shape[0]):
+        raise LogError(f"{log.path}: generation {g} logs {len(logged_traj)} scenarios, the spec has "
+                       f"{int(spec.scenarios.force.shape[0])}")  # fmt: skip
+    run = _mjx if backend == "mjx" else _native
+    exact, fit, terms, scen, trajs, checks = run(log, spec, biped if backend == "mjx" else nm, ctrl, g, logged_traj)
+    return ReplayResult(g, backend, exact, gen.summary, fit, terms, scen, trajs, checks)
+
+
+def version_notes(log: RunLog) -> list[str]:
+    """What differs from the code that wrote the log (then bit-identity may not hold)."""
+    now = package_versions()
+    notes = [f"log written with {k} {log.metadata[k]}, replaying with {v}" for k, v in now.items()
+             if k in log.metadata and log.metadata[k] != v and k != "mjx-biped"]  # fmt: skip
+    written = log.metadata.get("code_sha256")
+    try:
+        module = type(log.spec().objective.fitness).__module__
+    except LogError:
+        return notes
+    if written and written != code_digest(module):
+        notes.append(f"the simulation or fitness code changed since the log was written (code_sha256 {written}, "
+                     f"now {code_digest(module)})")  # fmt: skip
+    return notes
+
+
+def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
+    """A human summary of a replay: fitness and terms, steps, falls, touchdowns, the checks."""
+    s = r.logged
+    have = sorted(log.generations)
+    lines = [f"{log.path}: generation {r.generation} ({len(have)} complete generations, {have[0]}..{have[-1]})"
+             + ("" if log.complete else "; the file was not closed: a run in progress or cut short")]  # fmt: skip
+    lines += [f"  note: {n}" for n in version_notes(log)]
+    lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
+                 f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
+    if r.terms:
+        lines.append("  terms: " + ", ".join(f"{k}={v:.6g}" for k, v in sorted(r.terms.items())))
+    steps = round(log.run["duration"] / log.run["timestep"])
+    lines.append(f"  episode: {steps} steps of {log.run['timestep']} s, {s['frames']} frames every {s['record_every']}")
+    for e, sc in enumerate(r.scenarios):
+        fell = "stands to the end" if sc["alive"] else f"falls at {sc['fall_time']:.3f} s"
+        extra = f", {sc['steps']} steps, touchdowns L/R {sc['touchdowns']}" if "steps" in sc else ""
+        lines.append(f"  scenario {e}: {fell}{extra}")
+    kind = "bit-identical" if r.exact else "within tolerance"
+    for c in r.checks:
+        lines.append(f"  check {c.name} ({kind}): {'ok' if c.ok else 'FAILED'}: {c.detail}")
+    return lines

@@ -1,0 +1,397 @@
+"""Champion logs: spec JSON, write/read, Foxglove schemas, crash safety, damaged files.
+
+The log used here (`shared_log`) is written once per session by driving `ChampionLogger`
+directly: manual PD, a stiffer PD, and that PD again (an unchanged champion).
+"""
+
+import dataclasses
+import functools
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
+from mcap.writer import Writer
+
+from fitness.base import get as get_fitness
+from mjx_biped import controllers as ctl
+from mjx_biped import disturbance, evaluate, model
+from mjx_biped.champion import ChampionRecord, RunSpec
+from mjx_biped.cli.main import main
+from mjx_biped.episode import EpisodeConfig
+from mjx_biped.errors import ConfigError, LogError
+from mjx_biped.log import ChampionLogger, layout, read_log, schema_check, spec_io
+from mjx_biped.log.writer import code_digest
+
+RECORD_DT = 0.01
+GENE_NAMES = ("kp_ankle", "kp_knee", "kp_hip", "kd_ankle", "kd_knee", "kd_hip")
+GAINS = [([1000.0] * 3, [100.0] * 3), ([1200.0, 900.0, 700.0], [110.0, 90.0, 70.0])]
+GAINS.append(GAINS[1])  # generation 2: the same champion again
+
+
+def make_spec() -> RunSpec:
+    """1.5 s episodes under the seed's push (20 N s at 1 s) forwards and backwards."""
+    force = np.array([[disturbance.SEED_FORCE], [-disturbance.SEED_FORCE]])
+    scenarios = disturbance.push(force, np.ones_like(force), np.full_like(force, disturbance.SEED_LENGTH))
+    objective = evaluate.Objective(EpisodeConfig(duration=1.5), get_fitness("standing"))
+    return RunSpec("test-log", 7, model.BipedConfig(), objective, scenarios, "pd", {"kd_max": 300.0}, GENE_NAMES)
+
+
+def make_record(g: int, spec: RunSpec, biped) -> ChampionRecord:
+    kp, kd = GAINS[g % len(GAINS)]
+    c = ctl.pd(kp, kd)
+    fit, terms, m, _ = jax.device_get(
+        evaluate.champion_episodes(biped, c, spec.scenarios, spec.objective, round(RECORD_DT / 0.001))
+    )
+    metrics = {k: np.asarray(getattr(m, k)) for k in m.__dataclass_fields__}
+    stats = {"fitness_best": float(fit), "fitness_mean": float(fit) - 1.0 - g, "fitness_std": 0.5}
+    return ChampionRecord(g, np.array(kp + kd, np.float32), jax.device_get(c), float(fit),
+                          {k: float(v) for k, v in terms.items()}, metrics, float(fit), stats)  # fmt: skip
+
+
+def write_log(path: Path, generations: int, delay: float = 0.0, announce: bool = False, logger=ChampionLogger):
+    spec = make_spec()
+    biped = model.load(spec.biped)
+    lg = logger(path, record_dt=RECORD_DT)
+    lg.start(spec, model.mjcf(spec.biped), "[run]\nname = 'test-log'\n", {"git_commit": "0123abc"})
+    for g in range(generations):
+        lg.generation(make_record(g, spec, biped))
+        if announce:
+            print(f"done {g}", flush=True)
+        time.sleep(delay)
+    lg.close()
+
+
+@functools.cache
+def shared_log() -> Path:
+    path = Path(tempfile.mkdtemp(prefix="mjx-biped-log-")) / layout.LOG_NAME
+    write_log(path, 3)
+    return path
+
+
+# ---- spec JSON ----
+
+
+def test_spec_round_trips_exactly():
+    spec = make_spec()
+    back = spec_io.spec_from_dict(spec_io.loads(spec_io.dumps(spec_io.spec_to_dict(spec)), "spec"))
+    assert back.biped == spec.biped and back.objective == spec.objective and back.gene_names == GENE_NAMES
+    assert back.objective.fitness.weights == spec.objective.fitness.weights
+    for k in ("force", "start", "length"):
+        assert np.array_equal(np.asarray(getattr(back.scenarios, k)), np.asarray(getattr(spec.scenarios, k)))
+    # a staged controller with float32 gains that are not short decimals, and an infinite duration
+    c = ctl.staged([ctl.pd(1000.0 / 3, 0.1), ctl.pd(7.0, 1e-7, target=np.full(6, 0.3))], [0.25, np.inf],
+                   [0.0, 0.1], switch="either", loop_to=0)  # fmt: skip
+    text = spec_io.dumps(spec_io.controller_to_dict(c))
+    assert "Infinity" not in text and '"inf"' in text
+    back = spec_io.controller_from_dict(json.loads(text))
+    assert (back.switch, back.loop_to) == ("either", 0)
+    for k in ("K", "target", "bias", "duration", "ramp"):
+        a, b = np.asarray(getattr(c, k)), np.asarray(getattr(back, k))
+        assert a.dtype == b.dtype == np.float32 and np.array_equal(a, b)
+
+
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: d["biped"].update(timestep="0.001"), "spec.biped.timestep"),
+        (lambda d: d["biped"].update(timestep=-1.0), "spec.biped"),
+        (lambda d: d["biped"].update(colour=1), "colour"),
+        (lambda d: d["objective"]["episode"].update(record_every=1.5), "spec.objective.episode.record_every"),
+        (lambda d: d["objective"]["fitness"].update(name="no_such_fitness"), "no_such_fitness"),
+        (lambda d: d["objective"]["fitness"]["weights"].update(time="inf"), "weights.time"),
+        (lambda d: d["scenarios"].update(start=[[1.0]]), "spec.scenarios.start"),
+        (lambda d: d["scenarios"].update(force=[[1.0], [2.0, 3.0]]), "spec.scenarios.force"),
+        (lambda d: d.pop("seed"), "seed"),
+        (lambda d: d.update(format="other/1"), "spec.format"),
+        (lambda d: d.update(gene_names=[1, 2]), "spec.gene_names[0]"),
+    ],
+)
+def test_spec_errors_name_the_field(edit, field):
+    d = json.loads(spec_io.dumps(spec_io.spec_to_dict(make_spec())))
+    edit(d)
+    with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        spec_io.spec_from_dict(d)
+
+
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda d: d.update(K=d["K"][0]), "controller.K"),
+        (lambda d: d.update(target=[[0.0] * 11]), "controller.target"),
+        (lambda d: d.update(switch="sometimes"), "switch"),
+        (lambda d: d.update(duration=[-1.0]), "duration"),
+        (lambda d: d["K"][0][0].__setitem__(0, "nan"), "K"),
+        (lambda d: d["K"][0][0].__setitem__(0, True), r"controller.K\[0\]\[0\]\[0\]"),
+        (lambda d: d.update(extra=1), "unknown field"),
+    ],
+)
+def test_controller_errors_name_the_field(edit, field):
+    d = json.loads(spec_io.dumps(spec_io.controller_to_dict(ctl.manual_pd())))
+    edit(d)
+    with pytest.raises(ConfigError, match=field):
+        spec_io.controller_from_dict(d)
+
+
+def test_json_is_strict():
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        spec_io.loads('{"a": NaN}', "x")
+    with pytest.raises(ConfigError, match="not valid JSON"):
+        spec_io.loads(b"\xff\xfe", "x")
+
+
+# ---- what a log holds ----
+
+
+def test_log_holds_the_run_and_every_generation():
+    log = read_log(shared_log())
+    spec = make_spec()
+    assert log.complete and not log.damage and sorted(log.generations) == [0, 1, 2]
+    assert log.mjcf == model.mjcf(spec.biped) and "name = 'test-log'" in log.config_toml
+    assert log.spec().objective == spec.objective
+    meta = log.metadata
+    for key in ("seed", "timestep", "git_commit", "backend", "device", "jax", "jaxlib", "mujoco", "mujoco-mjx",
+                "numpy", "mcap"):  # fmt: skip
+        assert meta.get(key), key
+    assert meta["seed"] == "7" and meta["git_commit"] == "0123abc" and meta["backend"] == "cpu"
+    assert meta["code_sha256"] == code_digest("fitness.standing")
+    g1 = log.get(1)
+    terms = set(spec.objective.fitness.default_weights)
+    assert g1.champion["gene_names"] == list(GENE_NAMES) and set(g1.champion["terms"]) == terms == {
+        "time",
+        "pose",
+        "velocity",
+        "com",
+        "settle",
+    }
+    assert g1.champion["genome"] == GAINS[1][0] + GAINS[1][1]
+    assert set(g1.summary["metrics"]) == set(evaluate.Metrics.__dataclass_fields__)
+    assert g1.summary["frames"] == round(1.5 / RECORD_DT) + 1
+    # the GA's number and the logged re-simulation agree here (same program on CPU)
+    assert g1.fitness["fitness"] == g1.fitness["resim_fitness"] == g1.summary["fitness"]
+    # generation 2 repeats generation 1's controller: its episodes are generation 1's
+    assert log.get(2).summary["trajectory_generation"] == 1 and log.get(0).summary["trajectory_generation"] == 0
+    assert log.get(2).summary["fitness"] == g1.summary["fitness"]
+    traj = log.trajectories(2)
+    assert len(traj) == 2 and traj[0]["qpos"].shape == (g1.summary["frames"], 7)
+    assert np.abs(traj[0]["qpos"][-1]).max() > 1e-3  # the push moved it
+
+
+def test_every_message_matches_its_schema():
+    """Every message of every channel, validated against the vendored schema its channel names."""
+    log = read_log(shared_log())
+    counts: dict[str, int] = {}
+    names = dict(log._topics.values())
+    for g in log.generations:
+        for topic, _, msg in log.messages(g):
+            schema_check.check(msg, names[topic])
+            counts[topic] = counts.get(topic, 0) + 1
+    frames = log.get(0).summary["frames"]
+    assert counts[layout.SCENE] == counts[layout.TRANSFORMS] == counts["/s1/joints"] == 2 * frames  # gens 0 and 1
+    assert counts[layout.TRAJECTORY] == 4 and counts[layout.CHAMPION] == 3 and counts[layout.GENERATION_END] == 3
+    schema_check.check(log.run, "mjx_biped.Run")
+    scene = next(m for t, _, m in log.messages(0) if t == layout.SCENE)
+    biped = {e["id"]: e for e in scene["entities"]}["s1/biped"]
+    assert biped["frame_id"] == "s1" and len(biped["cylinders"]) == 5 and len(biped["spheres"]) == 4  # + COM
+    # the official reader agrees: exact Foxglove schema names, JSON encodings, a summary
+    with open(shared_log(), "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == sum(counts.values()) + 1
+        seen = {}
+        for schema, channel, message in reader.iter_messages():
+            assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+            assert schema.data.decode() == layout.schema_text(schema.name)
+            seen[channel.topic] = schema.name
+            json.loads(message.data)
+        assert seen[layout.SCENE] == "foxglove.SceneUpdate" and seen[layout.TRANSFORMS] == "foxglove.FrameTransforms"
+        assert {a.name for a in reader.iter_attachments()} == set(layout.ATTACHMENTS)
+
+
+def test_validator_rejects_what_the_schemas_forbid():
+    scene = next(m for t, _, m in read_log(shared_log()).messages(0) if t == layout.SCENE)
+    assert schema_check.errors(scene, layout.schema("foxglove.SceneUpdate")) == []
+    bad = json.loads(json.dumps(scene))
+    e = bad["entities"][1]
+    e["timestamp"]["nsec"] = 1_000_000_000  # over the maximum
+    e["lines"][0]["type"] = 7  # no such LineType
+    e["cylinders"][0]["size"]["x"] = "wide"
+    del e["frame_id"]
+    e["colour"] = 1
+    found = "\n".join(schema_check.errors(bad, layout.schema("foxglove.SceneUpdate")))
+    for what in ("nsec", "oneOf", "size.x", "'frame_id'", "'colour'"):
+        assert what in found, what
+    with pytest.raises(LogError, match="foxglove.SceneUpdate"):
+        schema_check.check(bad, "foxglove.SceneUpdate")
+
+
+def test_existing_log_is_never_overwritten(tmp_path):
+    path = tmp_path / layout.LOG_NAME
+    path.write_bytes(b"keep")
+    with pytest.raises(LogError, match="exists"):
+        ChampionLogger(path).start(make_spec(), model.mjcf(), "", {})
+    assert path.read_bytes() == b"keep"
+
+
+# ---- crash safety ----
+
+_WRITER = """
+import sys
+sys.path.insert(0, {tests!r})
+import test_log
+test_log.write_log(test_log.Path({path!r}), 50, delay=0.05, announce=True)
+"""
+
+
+def test_killed_run_keeps_every_completed_generation(tmp_path):
+    """A real writer process, SIGKILLed while writing; the reader gets every generation it finished."""
+    path = tmp_path / layout.LOG_NAME
+    script = _WRITER.format(tests=str(Path(__file__).parent), path=str(path))
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    done = []
+    try:
+        for line in proc.stdout:
+            if line.startswith("done "):
+                done.append(int(line.split()[1]))
+            if len(done) == 4:
+                time.sleep(0.03)  # into the next generation's simulation or writing
+                break
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL and done == [0, 1, 2, 3]
+    log = read_log(path)
+    got = sorted(log.generations)
+    assert not log.complete
+    # every announced generation, and nothing but whole generations from 0 (one more may have
+    # completed between its announcement and the kill)
+    assert got[:4] == done and got == list(range(len(got))) and len(got) < 50, got
+    assert log.get().generation == got[-1] and log.trajectories(got[-1])[0]["qpos"].shape[1] == 7
+
+
+def test_truncated_log_keeps_the_generations_before_the_cut(tmp_path):
+    data = shared_log().read_bytes()
+    log = read_log(shared_log())
+    start_g2 = log.get(2).chunks[0]
+    cases = {start_g2: [0, 1], start_g2 + 100: [0, 1], log.get(1).chunks[0] + 5: [0]}
+    for cut, want in cases.items():
+        p = tmp_path / f"cut{cut}.mcap"
+        p.write_bytes(data[:cut])
+        got = read_log(p)
+        assert sorted(got.generations) == want and not got.complete
+        assert got.get().champion == log.get(want[-1]).champion
+
+
+def test_resume_continues_the_complete_generations(tmp_path):
+    """A killed run's log (generations 0, 1 complete), resumed from a checkpoint at generation 1."""
+    full = read_log(shared_log())
+    path = tmp_path / layout.LOG_NAME
+    path.write_bytes(shared_log().read_bytes()[: full.get(2).chunks[0] + 50])
+    spec, biped = make_spec(), model.load(make_spec().biped)
+    other = dataclasses.replace(spec, seed=8)
+    with pytest.raises(LogError, match="cannot resume a log of another run: its run spec"):
+        ChampionLogger(path, resume=True).start(other, model.mjcf(spec.biped), "", {})
+    assert read_log(path).generations.keys() == {0, 1}  # untouched
+    lg = ChampionLogger(path, resume=True, record_dt=RECORD_DT)
+    lg.start(spec, model.mjcf(spec.biped), "resumed", {"resumed_from": "0"})
+    for g in (1, 2, 3):  # the GA re-runs generation 1 from its checkpoint
+        lg.generation(make_record(g, spec, biped))
+    with pytest.raises(LogError, match="generations must increase"):
+        lg.generation(make_record(3, spec, biped))
+    lg.close()
+    log = read_log(path)
+    assert log.complete and sorted(log.generations) == [0, 1, 2, 3] and log.metadata["resumed_from"] == "0"
+    for g in (0, 1, 2):
+        assert log.get(g).champion == full.get(g).champion and log.get(g).summary == full.get(g).summary
+    assert log.get(2).summary["trajectory_generation"] == 1  # the carried-over champion, not re-simulated
+    assert not (tmp_path / f".{layout.LOG_NAME}.resuming").exists()
+
+
+# ---- bad files are clear errors ----
+
+
+def _foreign_mcap(path: Path) -> None:
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start()
+        sid = w.register_schema("x", "jsonschema", b"{}")
+        cid = w.register_channel("/x", "json", sid)
+        w.add_message(cid, log_time=0, data=b"{}", publish_time=0)
+        w.finish()
+
+
+def test_bad_files_are_log_errors(tmp_path, capsys):
+    data = shared_log().read_bytes()
+    cases = {
+        "truncated.mcap": (data[:200], "before its first generation"),
+        "random.mcap": (np.random.default_rng(0).bytes(5000), "not an MCAP file"),
+        "empty.mcap": (b"", "not an MCAP file"),
+        "foreign.mcap": (None, "not an mjx-biped champions log"),
+        "missing.mcap": (False, "no such log file"),
+    }
+    for name, (content, message) in cases.items():
+        p = tmp_path / name
+        if content is None:
+            _foreign_mcap(p)
+        elif content is not False:
+            p.write_bytes(content)
+        with pytest.raises(LogError, match=message):
+            read_log(p)
+        for cmd in (["replay", str(p)], ["plot", str(p)]):
+            assert main(cmd) == 2
+            err = capsys.readouterr().err
+            assert err.startswith("error: ") and message in err and "Traceback" not in err
+
+
+def test_a_log_without_generations_says_so(tmp_path):
+    data = shared_log().read_bytes()
+    first = read_log(shared_log()).get(0).chunks[0]
+    p = tmp_path / "preamble.mcap"
+    p.write_bytes(data[:first])
+    log = read_log(p)
+    assert log.generations == {}
+    with pytest.raises(LogError, match="no complete generation"):
+        log.get()
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_damaged_bytes_only_ever_raise_log_error(data):
+    original = shared_log().read_bytes()
+    full = read_log(shared_log())
+    kind = data.draw(st.sampled_from(["truncate", "flip", "overwrite"]))
+    b = bytearray(original)
+    if kind == "truncate":
+        b = b[: data.draw(st.integers(0, len(b)))]
+    elif kind == "flip":
+        for i in data.draw(st.lists(st.integers(0, len(b) - 1), min_size=1, max_size=8)):
+            b[i] ^= data.draw(st.integers(1, 255))
+    else:
+        i = data.draw(st.integers(0, len(b) - 1))
+        junk = data.draw(st.binary(min_size=1, max_size=64))
+        b[i : i + len(junk)] = junk
+    with tempfile.NamedTemporaryFile(suffix=".mcap", delete=False) as f:
+        f.write(bytes(b))
+    try:
+        log = read_log(f.name)
+        log.spec()
+        for g, gen in log.generations.items():
+            # chunks are CRC-checked: whatever survives is what was written
+            assert gen.champion == full.get(g).champion and gen.summary == full.get(g).summary
+        if log.generations:
+            log.trajectories()
+            log.messages(log.last())
+    except LogError:
+        pass
+    finally:
+        os.unlink(f.name)

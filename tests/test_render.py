@@ -1,0 +1,106 @@
+"""Videos: MuJoCo's renderer when OpenGL is there (EGL), the stick-figure fallback, mp4 needs ffmpeg."""
+
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+from test_log import shared_log
+
+from mjx_biped import model, render
+from mjx_biped.cli.main import main
+from mjx_biped.errors import ConfigError
+
+
+def _swaying(n: int = 41) -> tuple[np.ndarray, np.ndarray]:
+    """qpos frames (every 10 ms) of a biped swaying at the ankles and bending a knee."""
+    t = np.arange(n) * 0.01
+    q = np.zeros((n, len(model.QPOS_NAMES)))
+    q[:, 2] = 0.2 * np.sin(2 * np.pi * t / 0.4)  # pitch
+    q[:, 3] = -q[:, 2]  # hip_l: keep the left thigh vertical
+    q[:, 6] = 0.5 * t / t[-1]  # knee_r bends
+    return q, t
+
+
+def _frames(path) -> list[np.ndarray]:
+    im = Image.open(path)
+    out = []
+    for i in range(im.n_frames):
+        im.seek(i)
+        out.append(np.asarray(im.convert("RGB")))
+    return out
+
+
+def test_stick_figure_gif(tmp_path):
+    q, t = _swaying()
+    out = tmp_path / "stick.gif"
+    used = render.video(model.native_model(), q, t, out, fps=20, renderer="stick", title="sway")
+    assert used == "matplotlib stick figure"
+    frames = _frames(out)
+    assert len(frames) == 9 and frames[0].shape == (240, 320, 3)  # 0.4 s at 20 fps: every 5th of 41 frames
+    assert np.abs(frames[0].astype(int) - frames[5].astype(int)).sum() > 0  # it moves
+    assert out.stat().st_size < 2_000_000
+
+
+def test_auto_falls_back_without_opengl(tmp_path, monkeypatch):
+    monkeypatch.delenv("MUJOCO_GL", raising=False)
+    monkeypatch.delenv("DISPLAY", raising=False)
+    q, t = _swaying(11)
+    used = render.video(model.native_model(), q, t, tmp_path / "a.gif", renderer="auto")
+    assert used.startswith("matplotlib stick figure: MUJOCO_GL is not set")
+    with pytest.raises(ConfigError, match="MUJOCO_GL"):
+        render.video(model.native_model(), q, t, tmp_path / "b.gif", renderer="mujoco")
+    assert not (tmp_path / "b.gif").exists()
+
+
+_EGL = """
+import numpy as np
+from mjx_biped import model, render
+q = np.zeros((11, 7)); q[:, 2] = np.linspace(0, 0.3, 11)
+try:
+    print(render.video(model.native_model(), q, np.arange(11) * 0.01, {out!r}, renderer="mujoco"))
+except Exception as e:
+    print("UNAVAILABLE", e)
+"""
+
+
+def test_mujoco_renderer_with_egl(tmp_path):
+    out = tmp_path / "egl.gif"
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    done = subprocess.run([sys.executable, "-c", _EGL.format(out=str(out))], env=env, capture_output=True, text=True)
+    lines = done.stdout.strip().splitlines()
+    if not lines or lines[-1].startswith("UNAVAILABLE"):
+        pytest.skip(f"no EGL here: {lines[-1] if lines else done.stderr[-300:]}")
+    assert lines[-1] == "MuJoCo renderer (MUJOCO_GL=egl)"
+    frames = _frames(out)
+    assert len(frames) == 3 and frames[0].std() > 10  # frames 0, 5, 10; a picture, not a blank
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).sum() > 0  # the torso pitched
+
+
+def test_mp4_needs_ffmpeg(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(render.shutil, "which", lambda name: None)
+    q, t = _swaying(11)
+    with pytest.raises(ConfigError, match="needs ffmpeg.*write a .gif instead"):
+        render.video(model.native_model(), q, t, tmp_path / "a.mp4")
+    with pytest.raises(ConfigError, match=".gif or .mp4"):
+        render.check_output(tmp_path / "a.avi")
+    assert main(["replay", str(shared_log()), "--render", str(tmp_path / "b.mp4")]) == 2
+    assert "needs ffmpeg" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")
+def test_mp4_with_ffmpeg(tmp_path):
+    q, t = _swaying()
+    render.video(model.native_model(), q, t, tmp_path / "a.mp4", renderer="stick")
+    assert (tmp_path / "a.mp4").stat().st_size > 1000
+
+
+def test_replay_cli_renders(tmp_path, capsys):
+    out = tmp_path / "replay.gif"
+    args = ["replay", str(shared_log()), "--render", str(out), "--renderer", "stick", "--fps", "10", "--scenario", "1"]
+    assert main(args) == 0
+    assert f"wrote {out} (matplotlib stick figure)" in capsys.readouterr().out
+    assert len(_frames(out)) == 16  # 1.5 s at 10 fps, and the first frame

@@ -1,0 +1,99 @@
+"""Replay from the log alone: bit-identical on MJX (CPU), within tolerance on native MuJoCo."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from test_log import GAINS, shared_log, write_log
+
+from mjx_biped import controllers as ctl
+from mjx_biped import replay
+from mjx_biped.cli.main import main
+from mjx_biped.errors import LogError
+from mjx_biped.log import ChampionLogger, layout, read_log, spec_io
+
+
+@pytest.fixture(scope="module")
+def log():
+    return read_log(shared_log())
+
+
+def test_mjx_replay_is_bit_identical(log):
+    for g in (None, 0):
+        r = replay.replay(log, g, "mjx")
+        assert r.exact and r.ok, r.checks
+        assert [c.name for c in r.checks] == ["fitness", "terms", "metrics", "trajectory"]
+        assert r.fitness == log.get(r.generation).summary["fitness"]
+    assert r.generation == 0 and replay.replay(log).generation == 2  # default: the last complete one
+
+
+def test_replay_check_fails_when_the_log_disagrees(log):
+    """The check can fail: a tampered summary, and a tampered controller."""
+    g = log.get(1)
+    wrong_fit = dataclasses.replace(g, summary={**g.summary, "fitness": g.summary["fitness"] + 1e-6})
+    tampered = dataclasses.replace(log, generations={**log.generations, 1: wrong_fit})
+    r = replay.replay(tampered, 1)
+    assert not r.ok and [c.name for c in r.checks if not c.ok] == ["fitness"]
+    kp, kd = GAINS[1]
+    other = spec_io.jsonable(spec_io.controller_to_dict(ctl.pd(kp, [kd[0] + 1.0] + kd[1:])))
+    wrong_ctrl = dataclasses.replace(g, champion={**g.champion, "controller": other})
+    tampered = dataclasses.replace(log, generations={**log.generations, 1: wrong_ctrl})
+    failed = {c.name for c in replay.replay(tampered, 1).checks if not c.ok}
+    assert {"trajectory", "metrics"} <= failed
+
+
+def test_replay_says_when_the_code_changed(log):
+    assert replay.version_notes(log) == []
+    other = dataclasses.replace(log, metadata={**log.metadata, "code_sha256": "0" * 16, "numpy": "0.1"})
+    notes = replay.version_notes(other)
+    assert any("numpy 0.1" in n for n in notes) and any("code changed" in n for n in notes)
+
+
+def test_native_replay_is_within_tolerance(log):
+    r = replay.replay(log, 1, "native")
+    assert not r.exact and r.ok, r.checks
+    worst = max(np.abs(a["qpos"] - b["qpos"]).max() for a, b in zip(r.trajectories, log.trajectories(1), strict=True))
+    # float32 MJX vs float64 native: close, but not the same program
+    assert 0 < worst < replay.NATIVE_TOLERANCE["qpos"]
+    assert [s["alive"] for s in r.scenarios] == [True, True]
+
+
+def test_replay_cli(log, capsys, tmp_path):
+    assert main(["replay", str(shared_log().parent)]) == 0
+    out = capsys.readouterr().out
+    assert "generation 2" in out and "check trajectory (bit-identical): ok" in out and "scenario 1:" in out
+    assert main(["replay", str(shared_log()), "--backend", "native", "--generation", "0"]) == 0
+    assert "check qpos (within tolerance): ok" in capsys.readouterr().out
+    assert main(["replay", str(shared_log()), "--generation", "9"]) == 2
+    assert "generation 9 is not complete" in capsys.readouterr().err
+    assert main(["replay", str(shared_log()), "--plot", str(tmp_path / "j.png")]) == 0
+    assert (tmp_path / "j.png").stat().st_size > 10_000
+
+
+class _WrongLogger(ChampionLogger):
+    """Logs a re-simulated fitness that is off by one ulp-ish: replay must refuse it."""
+
+    def _resimulate(self, g, base, end, champion):
+        out = super()._resimulate(g, base, end, champion)
+        return {**out, "fitness": float(np.nextafter(np.float32(out["fitness"]), np.float32(0)))}
+
+
+def test_replay_cli_exits_1_on_a_mismatch(tmp_path, capsys):
+    path = tmp_path / layout.LOG_NAME
+    write_log(path, 1, logger=_WrongLogger)
+    assert main(["replay", str(path)]) == 1
+    captured = capsys.readouterr()
+    assert "check fitness (bit-identical): FAILED" in captured.out
+    assert "replay does not match the log (fitness)" in captured.err
+
+
+def test_plot_cli(tmp_path, capsys):
+    assert main(["plot", str(shared_log()), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "fitness.png").stat().st_size > 10_000
+    assert (tmp_path / "joints_g2_s0.png").stat().st_size > 10_000
+    assert main(["plot", str(shared_log()), "--out", str(tmp_path / "nope")]) == 2
+
+
+def test_replay_rejects_unknown_backend(log):
+    with pytest.raises(LogError, match="--backend"):
+        replay.replay(log, None, "warp")
