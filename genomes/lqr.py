@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from genomes.base import Encoder, register
-from genomes.pd import angles_option, full_target, host, positive_option, require
+from genomes.layout import angles_option, full_target, host, positive_option, require
 from mjx_biped.controllers import NJ, NX, Controller
 from mjx_biped.coords import SEED_NAMES, STATE_NAMES
 

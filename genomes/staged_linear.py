@@ -14,12 +14,12 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from genomes.base import Encoder, register
-from genomes.lqr import K_NAMES, k_bound
-from genomes.pd import (
+from genomes.base import register
+from genomes.layout import (
     DEFAULT_ANGLE_MAX,
     JOINTS,
     Layout,
+    LayoutEncoder,
     angle_bounds,
     block,
     bool_option,
@@ -36,13 +36,14 @@ from genomes.pd import (
     stage_names,
     switch_option,
 )
+from genomes.lqr import K_NAMES, k_bound
 from mjx_biped.controllers import NJ, NX, Controller
 
 TARGET_NAMES = tuple(f"target_{j}_{side}" for side in ("l", "r") for j in JOINTS)
 
 
 @register("staged_linear")
-class StagedLinearEncoder(Encoder):
+class StagedLinearEncoder(LayoutEncoder):
     """S stages of full linear state feedback, switched on time and/or touchdown."""
 
     def __init__(
@@ -72,18 +73,6 @@ class StagedLinearEncoder(Encoder):
             blocks.append(block("target", stage_names(S, TARGET_NAMES), (S, NJ), lo, hi))
         blocks += duration_blocks(S, self.switch, self.duration_bounds)
         self.layout = Layout(blocks)
-
-    @property
-    def gene_names(self) -> tuple[str, ...]:
-        return self.layout.gene_names
-
-    @property
-    def lower(self) -> np.ndarray:
-        return self.layout.lower
-
-    @property
-    def upper(self) -> np.ndarray:
-        return self.layout.upper
 
     def decode(self, genome: jnp.ndarray) -> Controller:
         S = self.stages

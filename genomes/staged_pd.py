@@ -15,11 +15,12 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from genomes.base import Encoder, register
-from genomes.pd import (
+from genomes.base import register
+from genomes.layout import (
     DEFAULT_ANGLE_MAX,
     JOINTS,
     Layout,
+    LayoutEncoder,
     angle_bounds,
     block,
     both_legs,
@@ -65,7 +66,7 @@ def host_gains(name: str, K: np.ndarray, legs: str) -> tuple[np.ndarray, np.ndar
 
 
 @register("staged_pd")
-class StagedPDEncoder(Encoder):
+class StagedPDEncoder(LayoutEncoder):
     """S stages of PD with instantaneous targets, switched on time and/or touchdown."""
 
     def __init__(
@@ -98,18 +99,6 @@ class StagedPDEncoder(Encoder):
                 *duration_blocks(S, self.switch, self.duration_bounds),
             ]
         )
-
-    @property
-    def gene_names(self) -> tuple[str, ...]:
-        return self.layout.gene_names
-
-    @property
-    def lower(self) -> np.ndarray:
-        return self.layout.lower
-
-    @property
-    def upper(self) -> np.ndarray:
-        return self.layout.upper
 
     def decode(self, genome: jnp.ndarray) -> Controller:
         S = self.stages

@@ -23,10 +23,11 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
-from genomes.base import Encoder, register
-from genomes.pd import (
+from genomes.base import register
+from genomes.layout import (
     DEFAULT_ANGLE_MAX,
     Layout,
+    LayoutEncoder,
     angle_bounds,
     block,
     bool_option,
@@ -53,7 +54,7 @@ ANKLES = (0, 3)  # the ankle entries of a seed torque vector
 
 
 @register("trajectory_pd")
-class TrajectoryPDEncoder(Encoder):
+class TrajectoryPDEncoder(LayoutEncoder):
     """S PD stages whose targets move along lines; a cycle of them is a gait."""
 
     def __init__(
@@ -100,18 +101,6 @@ class TrajectoryPDEncoder(Encoder):
             names_b = stage_names(S, ["bias_ankle_l", "bias_ankle_r"])
             blocks.append(block("bias", names_b, (S, 2), -self.bias_max, self.bias_max))
         self.layout = Layout(blocks)
-
-    @property
-    def gene_names(self) -> tuple[str, ...]:
-        return self.layout.gene_names
-
-    @property
-    def lower(self) -> np.ndarray:
-        return self.layout.lower
-
-    @property
-    def upper(self) -> np.ndarray:
-        return self.layout.upper
 
     def decode(self, genome: jnp.ndarray) -> Controller:
         S = self.stages
