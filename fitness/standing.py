@@ -1,15 +1,18 @@
 """The seed's standing fitness, from its t (time standing), p (position), v (velocity).
 
-    fitness = 10 t + 1 p + 0.1 v (+ 0 com + 0 settle)
-    t = time_alive / duration                  in [0, 1]
+    fitness = 10 t + 1 p + 0.1 v (+ 0 com + 0 settle)          at most 0 (a perfect stand)
+    t = time_alive / duration - 1              in [-1, 0]: minus the fraction of time lost
     p = -e_p / (1 + e_p),  e_p = pose_err_sq / time_alive   mean |q|^2 while standing (rad^2)
     v = -e_v / (1 + e_v),  e_v = vel_sq / time_alive        mean |dq|^2 while standing ((rad/s)^2)
     com = -com_max_dev                         largest COM x excursion from the start (m)
     settle = -last_unsettled / duration        settling time as a fraction of the episode
+                                               (-1 for an episode that fell: it never settled)
 The seed's formula is lost (its image did not survive); this keeps its three quantities.
 p and v are -e for small errors and saturate at -1, so a falling motion's huge rates cannot
 outweigh t: any episode that stands a fifth of the duration longer scores higher, and
 means over the time alive give no reward for falling early.
+t is offset so that standing scores near 0, not near 10: float32 then resolves the small p
+and v differences between genomes that all stand (near 10 its step is ~1e-6).
 A diverged episode (non-finite simulation) scores -inf whatever its terms (`Fitness`).
 """
 
@@ -34,8 +37,8 @@ def saturate(e: jnp.ndarray) -> jnp.ndarray:
 
 
 def time_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:
-    """t: the fraction of the episode spent standing."""
-    return m.time_alive / cfg.duration
+    """t: minus the fraction of the episode lost to a fall (0 when it stands to the end)."""
+    return m.time_alive / cfg.duration - 1.0
 
 
 def pose_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:
@@ -54,8 +57,9 @@ def com_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:
 
 
 def settle_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:
-    """minus the settling time (last time any angle or rate was outside the band) / duration."""
-    return -m.last_unsettled / cfg.duration
+    """minus the settling time (last time any angle or rate was outside the band) / duration;
+    -1 for an episode that fell, which never settled (else falling early would settle "sooner")."""
+    return -jnp.where(m.alive, m.last_unsettled, cfg.duration) / cfg.duration
 
 
 def standing_terms(m: Metrics, cfg: EpisodeConfig) -> dict[str, jnp.ndarray]:

@@ -5,7 +5,7 @@
     steps = steps                                  touchdowns ahead of the other foot
     p = -e_p / (1 + e_p)        e_p = pose_err_sq / time_alive, as in `standing` (rad^2)
     omega = -e_w / (1 + e_w)    e_w = pitch_rate_sq / time_alive, mean torso pitch rate^2 ((rad/s)^2)
-    time = time_alive / duration                   not the seed's; weight 0 unless configured
+    time = time_alive / duration - 1               not the seed's; weight 0 unless configured
 The seed's formula is lost; with these weights one step (1) is worth more than any fall can
 gain in d (the episode stops counting at the fall, hip below 0.45 m or pitch past 1 rad,
 with the COM well short of 1 m ahead), and falling forward is all the seed's best

@@ -15,6 +15,7 @@ import jax.numpy as jnp
 from mujoco import mjx
 
 from mjx_biped import controllers as ctl
+from mjx_biped import feet
 from mjx_biped.coords import apply_torques, foot_contacts, seed_state
 from mjx_biped.disturbance import Push
 from mjx_biped.errors import ConfigError
@@ -35,7 +36,8 @@ class EpisodeConfig:
     min_body_height: float = 0.03  # m: a knee, hip or head this low is on the ground
     settle_angle: float = 0.01  # rad: "settled" when every angle is this close to standing
     settle_rate: float = 0.05  # rad/s: ... and every rate this small
-    min_step_length: float = 0.05  # m: a touchdown this far ahead of the other foot is a step
+    min_step_length: float = 0.05  # m: a step lands this far ahead of the other foot and of its last landing
+    min_air_time: float = 0.02  # s: a foot must be in the air this long for its landing to be a touchdown
     swing_clearance: float = 0.02  # m: the walking cost's swing-foot clearance
     target_speed: float = 1.0  # m/s: the walking cost's forward speed
     unroll: int = 1  # lax.scan unroll of the inner time loop
@@ -47,6 +49,9 @@ class EpisodeConfig:
             raise ConfigError(f"episode.record_every: must be >= 0, got {self.record_every}")
         if self.unroll < 1:
             raise ConfigError(f"episode.unroll: must be >= 1, got {self.unroll}")
+        for key in ("min_air_time", "min_step_length"):
+            if not getattr(self, key) >= 0:
+                raise ConfigError(f"episode.{key}: must be >= 0, got {getattr(self, key)!r}")
 
     def n_steps(self, timestep: float) -> int:
         return max(1, round(self.duration / timestep))
@@ -71,7 +76,7 @@ class Metrics:
     grf_v_err_sq: jnp.ndarray  # integral of (vertical ground force - body weight)^2
     contact_time: jnp.ndarray  # (2,) s each foot on the ground
     touchdowns: jnp.ndarray  # (2,) int
-    steps: jnp.ndarray  # int: touchdowns ahead of the other foot
+    steps: jnp.ndarray  # int: touchdowns ahead of the other foot and of the foot's last landing
     com0: jnp.ndarray  # (2,) COM x, z at the start
     com: jnp.ndarray  # (2,) COM x, z at the end (or at the fall)
     com_max_dev: jnp.ndarray  # max |COM x - COM x at start|
@@ -106,7 +111,7 @@ class _Carry:
     cstate: ctl.ControllerState
     m: Metrics
     prev_contact: jnp.ndarray
-    anchor: jnp.ndarray  # (2,) foot x where it last touched down
+    feet: feet.FootState
     prev_com: jnp.ndarray  # (2,)
     prev_vel: jnp.ndarray  # (2,) COM velocity over the previous step
     torque: jnp.ndarray
@@ -139,7 +144,10 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     t = d.time
     x = seed_state(d)
     contacts = foot_contacts(biped, d)
-    touchdown = contacts & ~c.prev_contact
+    feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
+    touchdown, stepped, feet_state = feet.events(
+        c.feet, c.prev_contact, contacts, feet_x, feet.min_air_steps(cfg.min_air_time, dt), cfg.min_step_length
+    )
     u, cstate = ctl.act(ctrl, c.cstate, x, t, jnp.any(touchdown))
     d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt))
     d_new = mjx.step(biped.mx, d_in)
@@ -147,7 +155,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
 
     finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
     # a diverged step keeps the last finite state, so nothing downstream sees NaN
-    d_new = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), d_new, d_in)
+    d_new = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), d_new, d_in.replace(time=d_new.time))
     live = m.alive  # this step counts if the episode was alive when it began
     fell = live & (~finite | _fallen(biped, cfg, d_new))
 
@@ -161,11 +169,8 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     mass = TOTAL_MASS
     grf_h = mass * acc[0] - pushes.at(t - dt, dt)
     grf_v = mass * (acc[1] + GRAVITY)
-    feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
     heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius
-    anchor = jnp.where(touchdown, feet_x, c.anchor)
-    slip = jnp.max(jnp.where(contacts, jnp.abs(feet_x - anchor), 0.0))
-    ahead = feet_x - feet_x[::-1] > cfg.min_step_length
+    slip = jnp.max(jnp.where(contacts, jnp.abs(feet_x - feet_state.anchor), 0.0))
     angles_err = jnp.max(jnp.abs(x[:6]))
     unsettled = (angles_err > cfg.settle_angle) | (jnp.max(jnp.abs(x[6:])) > cfg.settle_rate)
     shortfall = jnp.minimum(heights - cfg.swing_clearance, 0.0)
@@ -189,7 +194,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         grf_v_err_sq=integ(m.grf_v_err_sq, (grf_v - mass * GRAVITY) ** 2),
         contact_time=integ(m.contact_time, contacts),
         touchdowns=add(m.touchdowns, touchdown.astype(jnp.int32)),
-        steps=add(m.steps, jnp.sum(touchdown & ahead).astype(jnp.int32)),
+        steps=add(m.steps, jnp.sum(stepped).astype(jnp.int32)),
         com0=m.com0,
         com=jnp.where(live, com, m.com),
         com_max_dev=jnp.where(live, jnp.maximum(m.com_max_dev, jnp.abs(com[0] - m.com0[0])), m.com_max_dev),
@@ -198,7 +203,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         last_unsettled=jnp.where(live & unsettled, t + dt, m.last_unsettled),
         final_state=jnp.where(live, seed_state(d_new), m.final_state),
     )
-    return _Carry(d_new, cstate, m, contacts, anchor, com, vel, acting, c.n_alive + live)
+    return _Carry(d_new, cstate, m, contacts, feet_state, com, vel, acting, c.n_alive + live)
 
 
 def _frame(biped: Biped, c: _Carry) -> Trajectory:
@@ -251,7 +256,7 @@ def episode(
         ctl.init_state(x, d.time),
         m,
         contacts,
-        d.site_xpos[jnp.array(biped.ankle_sites), 0],
+        feet.initial(d.site_xpos[jnp.array(biped.ankle_sites), 0]),
         com,
         jnp.zeros(2),
         jnp.zeros(6),

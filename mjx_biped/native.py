@@ -17,6 +17,7 @@ from mujoco import batch as mj_batch
 from mjx_biped.controllers import Controller
 from mjx_biped.disturbance import Push
 from mjx_biped.episode import EpisodeConfig
+from mjx_biped.feet import min_air_steps
 from mjx_biped.model import BipedConfig, site_ids
 
 _SEED = np.array(
@@ -104,6 +105,8 @@ def rollout(
     alive, diverged = np.ones(B, bool), np.zeros(B, bool)
     fall = np.full(B, cfg.duration)
     prev = site[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
+    air = np.zeros((B, 2), np.int64)  # steps each foot has been in the air
+    air_steps = min_air_steps(cfg.min_air_time, dt)
     frames: list[tuple] = []
     torque = np.zeros((B, 6))
 
@@ -116,7 +119,8 @@ def rollout(
         t = i * dt
         x = np.concatenate([qpos @ _SEED.T, qvel @ _SEED.T], axis=1)
         contacts = site[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
-        touchdown = np.any(contacts & ~prev, axis=1)
+        touchdown = np.any(contacts & ~prev & (air >= air_steps), axis=1)  # as mjx_biped.feet
+        air = np.where(contacts, 0, air + 1)
         u, stage, t0, q_start = act(c, stage, t0, q_start, x, t, touchdown)
         ank = np.clip(u[:, [0, 3]], -bcfg.ankle_max, bcfg.ankle_max)
         if bcfg.stance_only_ankle:
