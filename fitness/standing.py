@@ -37,8 +37,9 @@ def saturate(e: jnp.ndarray) -> jnp.ndarray:
 
 
 def time_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:
-    """t: minus the fraction of the episode lost to a fall (0 when it stands to the end)."""
-    return m.time_alive / cfg.duration - 1.0
+    """t: minus the fraction of the episode lost to a fall (exactly 0 when it stands to the end:
+    time alive is a float32 count of float32 steps, 3000 x 1 ms = 3.0000002)."""
+    return jnp.where(m.alive, 0.0, m.time_alive / cfg.duration - 1.0)
 
 
 def pose_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:

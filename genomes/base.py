@@ -47,7 +47,9 @@ def get(name: str, **options) -> Encoder:
         raise ConfigError(f"genome.encoder: unknown encoder {name!r}; valid: {', '.join(sorted(REGISTRY))}")
     try:
         return REGISTRY[name](**options)
-    except TypeError as e:  # an unknown option name
+    except ConfigError:  # an option check's own error: it names the option
+        raise
+    except (TypeError, ValueError) as e:  # an unknown option name, or a value no option check caught
         raise ConfigError(f"genome.options: {e}") from None
 
 

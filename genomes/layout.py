@@ -45,9 +45,18 @@ def positive_option(name: str, value) -> float:
     return v
 
 
+def _floats(value) -> np.ndarray | None:
+    """`value` as a float64 array, or None where it is not numbers (strings, booleans, ragged lists, tables)."""
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    return a.astype(np.float64) if a.dtype.kind in "iuf" else None
+
+
 def per_type_option(name: str, value) -> np.ndarray:
     """A positive number or one per joint type (ankle, knee, hip) -> (3,)."""
-    a = np.asarray(value, dtype=np.float64) if not isinstance(value, str) else None
+    a = _floats(value)
     if a is None or a.shape not in ((), (3,)) or not np.all(np.isfinite(a)) or np.any(a <= 0):
         raise ConfigError(f"genome.{name}: expected a positive number or [ankle, knee, hip], got {value!r}")
     return np.broadcast_to(a, (3,)).copy()
@@ -57,8 +66,8 @@ def angles_option(name: str, value) -> np.ndarray:
     """Six finite seed angles (rad) [ankle_l, knee_l, hip_l, ankle_r, knee_r, hip_r]."""
     if value is None:
         return np.zeros(NJ)
-    a = np.asarray(value, dtype=np.float64) if not isinstance(value, str) else np.zeros(0)
-    if a.shape != (NJ,) or not np.all(np.isfinite(a)):
+    a = _floats(value)
+    if a is None or a.shape != (NJ,) or not np.all(np.isfinite(a)):
         raise ConfigError(f"genome.{name}: expected 6 finite angles (rad), got {value!r}")
     return a
 

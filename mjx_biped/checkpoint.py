@@ -3,16 +3,19 @@
 No pickle: arrays only (`allow_pickle=False`), the metadata is UTF-8 JSON stored as a
 uint8 array. Written to a temp file and renamed, so a checkpoint is whole or absent.
 Loading checks every array against the state the experiment would build (names, shapes,
-dtypes), so a checkpoint of another experiment or a damaged file is a `LogError`.
+dtypes), the metadata and history against what `run_evolution` writes, so a checkpoint of
+another experiment or a damaged file is a `LogError`.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import tempfile
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +23,24 @@ import jax
 import numpy as np
 
 from mjx_biped.errors import LogError
+from mjx_biped.ga.history import TIMING
 from mjx_biped.ga.state import GAState
 
 FORMAT = "mjx-biped-ga-checkpoint/1"
 NAME_RE = re.compile(r"^gen_(\d{6,})\.npz$")
+# what `run_evolution` keeps in a checkpoint's meta (and reads back on resume), with its JSON types
+META: dict[str, type | tuple[type, ...]] = {"generation": int, "fingerprint": str, "wall_s": (int, float), "name": str}
+# every history has these columns (ga.history); each fitness term adds <term>_champion, _mean and _std
+HISTORY_COLUMNS = (
+    "generation",
+    "fitness_best",
+    "fitness_mean",
+    "fitness_std",
+    "invalid",
+    "best_ever",
+    "sigma_mean",
+    *TIMING,
+)
 
 
 def _leaves(state: GAState) -> list[tuple[str, Any]]:
@@ -58,16 +75,10 @@ def save(path: str | os.PathLike, state: GAState, history: dict[str, np.ndarray]
 
 
 def load(path: str | os.PathLike, template: GAState) -> tuple[GAState, dict[str, np.ndarray], dict]:
-    """(state, history, meta) from a checkpoint; `template` gives the expected structure and shapes."""
+    """(state, history, meta) from a checkpoint; `template` gives the expected structure and shapes.
+    The meta must hold `META` and the history what `run_evolution` saves: columns (g,), champions (g, G)."""
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-        meta = json.loads(bytes(data.pop("meta")).decode())
-    except FileNotFoundError:
-        raise LogError(f"{path}: no such checkpoint") from None
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, UnicodeDecodeError) as e:
-        raise LogError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
+    data, meta = _read(path)
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise LogError(f"{path}: not a {FORMAT} file")
     leaves = []
@@ -83,7 +94,69 @@ def load(path: str | os.PathLike, template: GAState) -> tuple[GAState, dict[str,
         leaves.append(got)
     state = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(template), leaves)
     history = {k[len("history.") :]: v for k, v in data.items() if k.startswith("history.")}
+    generation = int(state.generation)
+    if generation < 0:
+        raise LogError(f"{path}: state.generation is {generation}, must be >= 0")
+    _check_meta(path, meta, generation)
+    _check_history(path, history, generation, int(np.shape(template.population)[-1]))
     return state, history, meta
+
+
+def _read(path: Path) -> tuple[dict[str, np.ndarray], Any]:
+    """The arrays of an `.npz` and its decoded JSON meta; anything unreadable is a LogError."""
+    try:
+        z = np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise LogError(f"{path}: no such checkpoint") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as e:
+        raise LogError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
+    if not isinstance(z, np.lib.npyio.NpzFile):  # a lone .npy array (renamed), not an archive
+        raise LogError(f"{path}: not a readable checkpoint (a single .npy array, not an .npz archive)")
+    try:
+        with z:
+            data = {k: z[k] for k in z.files}
+        meta = json.loads(bytes(data.pop("meta")).decode())
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, zlib.error, UnicodeDecodeError) as e:
+        raise LogError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
+    return data, meta
+
+
+def _check_meta(path: Path, meta: dict, generation: int) -> None:
+    for key, kind in META.items():
+        if key not in meta:
+            raise LogError(f"{path}: meta.{key} is missing")
+        v = meta[key]
+        if isinstance(v, bool) or not isinstance(v, kind):
+            names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+            raise LogError(f"{path}: meta.{key}: expected {names}, got {type(v).__name__} {v!r}")
+    if not (math.isfinite(meta["wall_s"]) and meta["wall_s"] >= 0):
+        raise LogError(f"{path}: meta.wall_s: must be finite and >= 0, got {meta['wall_s']!r}")
+    if meta["generation"] != generation:
+        raise LogError(f"{path}: meta.generation is {meta['generation']}, state.generation is {generation}")
+
+
+def _check_history(path: Path, history: dict[str, np.ndarray], generation: int, genes: int) -> None:
+    """What `save` is given by `run_evolution`: nothing at generation 0, else every column (g,) and
+    history.champion (g, G), with the generations 0..g-1 in order."""
+    if not history and generation == 0:
+        return
+    if "champion" not in history:
+        raise LogError(f"{path}: history.champion is missing (the run is at generation {generation})")
+    champ = history["champion"]
+    if champ.shape != (generation, genes) or champ.dtype.kind != "f":
+        raise LogError(
+            f"{path}: history.champion is {champ.dtype}{list(champ.shape)}, expected float[{generation}, {genes}]"
+        )
+    columns = {k: v for k, v in history.items() if k != "champion"}
+    terms = [k[: -len("_champion")] for k in columns if k.endswith("_champion")]
+    for name in (*HISTORY_COLUMNS, *(f"{t}_{s}" for t in terms for s in ("mean", "std"))):
+        if name not in columns:
+            raise LogError(f"{path}: history.{name} is missing")
+    for name, col in columns.items():
+        if col.shape != (generation,) or col.dtype.kind not in "biuf":
+            raise LogError(f"{path}: history.{name} is {col.dtype}{list(col.shape)}, expected numbers [{generation}]")
+    if not np.array_equal(columns["generation"], np.arange(generation)):
+        raise LogError(f"{path}: history.generation is not 0..{generation - 1} in order")
 
 
 def generations(directory: str | os.PathLike) -> list[int]:

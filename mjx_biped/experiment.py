@@ -271,19 +271,26 @@ def load_genome(path: str, gene_names: Sequence[str]) -> np.ndarray:
     p = Path(path)
     if not path or not p.is_file():
         raise ConfigError(f"genome.init_file: no such file: {path!r}")
+    where = f"genome.init_file: {path}"
     try:
         if p.suffix == ".npy":
-            g = np.load(p, allow_pickle=False)
-            names = None
+            g, names = np.load(p, allow_pickle=False), None
         else:
             doc = json.loads(p.read_text())
             g, names = np.asarray(doc["genome"], np.float64), doc.get("gene_names")
-    except (ValueError, KeyError, TypeError, OSError) as e:
-        raise ConfigError(f"genome.init_file: {path}: not a genome file ({type(e).__name__}: {e})") from None
+    except (ValueError, KeyError, TypeError, AttributeError, EOFError, OSError) as e:
+        raise ConfigError(f"{where}: not a genome file ({type(e).__name__}: {e})") from None
+    if not isinstance(g, np.ndarray):  # np.load gives an archive for an .npz, whatever its name
+        g.close()
+        raise ConfigError(f"{where}: not a genome file (an .npz archive, not a single .npy array)")
+    if g.dtype.kind not in "biuf":
+        raise ConfigError(f"{where}: expected numeric genes, got dtype {g.dtype}")
     if g.shape != (len(gene_names),) or not np.all(np.isfinite(g)):
-        raise ConfigError(f"genome.init_file: {path}: expected {len(gene_names)} finite genes, got shape {g.shape}")
-    if names is not None and list(names) != list(gene_names):
-        raise ConfigError(f"genome.init_file: {path}: gene names differ from the encoder's")
+        raise ConfigError(f"{where}: expected {len(gene_names)} finite genes, got shape {g.shape}")
+    if names is not None and (not isinstance(names, list) or not all(isinstance(n, str) for n in names)):
+        raise ConfigError(f"{where}: gene_names: expected a list of strings, got {names!r}")
+    if names is not None and names != list(gene_names):
+        raise ConfigError(f"{where}: gene names differ from the encoder's")
     return g.astype(np.float32)
 
 

@@ -233,6 +233,10 @@ def load_gains(path: str | os.PathLike) -> controllers.Controller:
         text = path.read_text()
     except UnicodeDecodeError as e:
         raise LogError(f"{path}: not a text (JSON) gains file") from e
+    except FileNotFoundError as e:
+        raise LogError(f"{path}: no such gains file") from e
+    except OSError as e:  # a directory, no permission, an I/O error
+        raise LogError(f"{path}: cannot read the gains file ({e.strerror or e})") from e
     try:
         doc = json.loads(text, parse_constant=_reject_constant)
     except ValueError as e:  # JSONDecodeError, or NaN / Infinity

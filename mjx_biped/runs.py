@@ -1,4 +1,5 @@
-"""A run's directory: config.toml, history.csv, champion.json, summary.json, fitness.png, checkpoints/.
+"""A run's directory: config.toml, history.csv, champion.json, summary.json, fitness.png, checkpoints/,
+and what the CLI adds there: champions.mcap (`evolve`), joints_g*_s*.png (`plot`).
 
 Every file is written to a temp file in the same directory and renamed into place, so a
 reader (or a crash) never sees half a file. An existing run is never replaced unless the
@@ -19,9 +20,11 @@ import numpy as np
 from mjx_biped import checkpoint
 from mjx_biped.errors import ConfigError
 from mjx_biped.ga.history import History
+from mjx_biped.log.layout import LOG_NAME
 
 FILE_MODE = 0o644
-ARTIFACTS = ("config.toml", "history.csv", "champion.json", "summary.json", "fitness.png")
+# glob patterns of the files a run (and the CLI around it) writes in its directory; --overwrite removes them
+ARTIFACTS = ("config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", LOG_NAME, "joints_g*_s*.png")
 
 
 def write_atomic(path: Path, data: bytes) -> None:
@@ -66,9 +69,11 @@ class RunDir:
         self.checkpoints = self.path / "checkpoints"
 
     def holds_run(self) -> bool:
-        return self.path.is_dir() and (
-            any((self.path / a).exists() for a in ARTIFACTS) or bool(checkpoint.generations(self.checkpoints))
-        )
+        return self.path.is_dir() and (bool(self.artifacts()) or bool(checkpoint.generations(self.checkpoints)))
+
+    def artifacts(self) -> list[Path]:
+        """The run's files (`ARTIFACTS`) that exist in its directory."""
+        return sorted({p for a in ARTIFACTS for p in self.path.glob(a) if p.is_file() or p.is_symlink()})
 
     def prepare(self, resume: bool, overwrite: bool) -> None:
         """Make the directory ready: refuse to replace a run unless `overwrite`; `resume` needs a checkpoint."""
@@ -86,8 +91,8 @@ class RunDir:
                     f"{self.path} already holds a run; pass --overwrite to replace it, --resume to continue it, "
                     "or --out DIR to write elsewhere"
                 )
-            for a in ARTIFACTS:
-                (self.path / a).unlink(missing_ok=True)
+            for path in self.artifacts():
+                path.unlink(missing_ok=True)
             for g in checkpoint.generations(self.checkpoints):
                 checkpoint.path_for(self.checkpoints, g).unlink()
         self.path.mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zipfile
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,6 +23,11 @@ def eng() -> Engine:
     return Engine(GAOptions(self_adaptive=True), np.full(G, -3.0), np.full(G, 3.0), np.ones(G), score)
 
 
+def run_meta(generation: int, **extra) -> dict:
+    """The metadata `run_evolution` writes, which `load` requires."""
+    return {"generation": generation, "fingerprint": "abc", "wall_s": 1.5, "name": "t", **extra}
+
+
 def start(eng: Engine, n: int = 12):
     return eng.init(jax.random.PRNGKey(7), jax.random.uniform(jax.random.PRNGKey(8), (n, G), minval=-3, maxval=3))
 
@@ -35,7 +42,7 @@ def test_round_trip_is_exact(eng, tmp_path):
     state, stats = eng.run(start(eng), None, k=3)
     hist = History()
     hist.extend(jax.device_get(stats), 123.0, np.arange(3.0))
-    path = checkpoint.save(checkpoint.path_for(tmp_path, 3), state, hist.arrays(), {"generation": 3, "x": "y"})
+    path = checkpoint.save(checkpoint.path_for(tmp_path, 3), state, hist.arrays(), run_meta(3, x="y"))
     got, arrays, meta = checkpoint.load(path, start(eng))
     leaves_equal(got, state)
     back = History.from_arrays(arrays)
@@ -49,7 +56,9 @@ def test_round_trip_is_exact(eng, tmp_path):
 def test_resume_equals_uninterrupted(eng, tmp_path):
     full, full_stats = eng.run(start(eng), None, k=6)
     half, half_stats = eng.run(start(eng), None, k=3)
-    path = checkpoint.save(checkpoint.path_for(tmp_path, 3), half, {}, {})
+    hist = History()
+    hist.extend(jax.device_get(half_stats), 1.0, np.arange(3.0))
+    path = checkpoint.save(checkpoint.path_for(tmp_path, 3), half, hist.arrays(), run_meta(3))
     restored, _, _ = checkpoint.load(path, start(eng))
     rest, rest_stats = eng.run(restored, None, k=3)
     leaves_equal(rest, full)
@@ -59,7 +68,7 @@ def test_resume_equals_uninterrupted(eng, tmp_path):
 
 
 def test_foreign_or_damaged_checkpoints_are_refused(eng, tmp_path):
-    path = checkpoint.save(tmp_path / "gen_000001.npz", start(eng), {}, {})
+    path = checkpoint.save(tmp_path / "gen_000001.npz", start(eng), {}, run_meta(0))
     with pytest.raises(LogError, match=r"state\.population is float32\[12, 5\], the experiment needs float32\[20, 5\]"):
         checkpoint.load(path, start(eng, n=20))
     damaged = tmp_path / "damaged.npz"
@@ -100,3 +109,84 @@ def test_prune_keeps_the_latest(eng, tmp_path):
     checkpoint.prune(tmp_path, 2)
     assert checkpoint.generations(tmp_path) == [6, 8]
     assert (tmp_path / "notes.txt").exists()
+
+
+def test_npy_renamed_or_corrupt_compressed_archive_is_refused(eng, tmp_path):
+    renamed = tmp_path / "gen_000001.npz"
+    np.save(tmp_path / "x.npy", np.arange(4.0))
+    (tmp_path / "x.npy").rename(renamed)
+    with pytest.raises(LogError, match=r"gen_000001\.npz: .*a single \.npy array"):
+        checkpoint.load(renamed, start(eng))
+    packed = tmp_path / "packed.npz"
+    np.savez_compressed(packed, meta=np.frombuffer(b'{"format": "x"}', np.uint8), a=np.arange(20000.0))
+    with zipfile.ZipFile(packed) as z:
+        info = z.getinfo("a.npy")
+    data = bytearray(packed.read_bytes())
+    begin = info.header_offset + 30 + len(info.filename) + len(info.extra)  # the deflate stream of a.npy
+    data[begin : begin + 64] = bytes(b ^ 0xFF for b in data[begin : begin + 64])
+    packed.write_bytes(bytes(data))
+    with pytest.raises(LogError, match=r"packed\.npz: not a readable checkpoint"):
+        checkpoint.load(packed, start(eng))
+
+
+@pytest.fixture(scope="module")
+def ran(eng):
+    """A state after 3 generations and the history `run_evolution` would checkpoint with it."""
+    state, stats = eng.run(start(eng), None, k=3)
+    hist = History()
+    hist.extend(jax.device_get(stats), 1.0, np.arange(3.0))
+    return state, hist.arrays()
+
+
+def _drop(d: dict, key: str) -> dict:
+    return {k: v for k, v in d.items() if k != key}
+
+
+BAD_META = [
+    (lambda m: _drop(m, "wall_s"), r"meta\.wall_s is missing"),
+    (lambda m: _drop(m, "fingerprint"), r"meta\.fingerprint is missing"),
+    (lambda m: {**m, "wall_s": "1.5"}, r"meta\.wall_s: expected int or float, got str"),
+    (lambda m: {**m, "wall_s": float("nan")}, r"meta\.wall_s: must be finite"),
+    (lambda m: {**m, "generation": True}, r"meta\.generation: expected int, got bool"),
+    (lambda m: {**m, "generation": 2}, r"meta\.generation is 2, state\.generation is 3"),
+    (lambda m: {**m, "name": 5}, r"meta\.name: expected str, got int"),
+]
+
+
+@pytest.mark.parametrize("damage,message", BAD_META, ids=[f"meta-{i}" for i in range(len(BAD_META))])
+def test_bad_meta_is_refused(eng, ran, tmp_path, damage, message):
+    state, hist = ran
+    path = checkpoint.save(tmp_path / "gen_000003.npz", state, hist, damage(run_meta(3)))
+    with pytest.raises(LogError, match=r"gen_000003\.npz: " + message):
+        checkpoint.load(path, start(eng))
+
+
+BAD_HISTORY = [
+    (lambda h: {**h, "fitness_best": h["fitness_best"][:2]}, r"history\.fitness_best is float64\[2\], expected"),
+    (lambda h: {**h, "wall_s": h["wall_s"][:, None]}, r"history\.wall_s is float64\[3, 1\]"),
+    (lambda h: {**h, "invalid": np.array(["a", "b", "c"])}, r"history\.invalid is <U1\[3\]"),
+    (
+        lambda h: {**h, "champion": h["champion"][:, :-1]},
+        r"history\.champion is float32\[3, 4\], expected float\[3, 5\]",
+    ),
+    (lambda h: _drop(h, "champion"), r"history\.champion is missing"),
+    (lambda h: _drop(h, "sigma_mean"), r"history\.sigma_mean is missing"),
+    (lambda h: {**h, "generation": h["generation"][::-1]}, r"history\.generation is not 0\.\.2 in order"),
+    (lambda h: {}, r"history\.champion is missing"),
+]
+
+
+@pytest.mark.parametrize("damage,message", BAD_HISTORY, ids=[f"history-{i}" for i in range(len(BAD_HISTORY))])
+def test_bad_history_is_refused(eng, ran, tmp_path, damage, message):
+    state, hist = ran
+    path = checkpoint.save(tmp_path / "gen_000003.npz", state, damage(hist), run_meta(3))
+    with pytest.raises(LogError, match=r"gen_000003\.npz: " + message):
+        checkpoint.load(path, start(eng))
+
+
+def test_missing_term_statistics_are_refused(eng, ran, tmp_path):
+    state, hist = ran
+    hist = {**hist, "time_champion": np.zeros(3)}  # a term without its _mean and _std columns
+    path = checkpoint.save(tmp_path / "gen_000003.npz", state, hist, run_meta(3))
+    with pytest.raises(LogError, match=r"history\.time_mean is missing"):
+        checkpoint.load(path, start(eng))

@@ -20,13 +20,16 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_biped import experiment, model
+from mjx_biped import checkpoint, experiment, model
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
 from mjx_biped.evaluate import score_jit
 from mjx_biped.ga.evolution import run_evolution
 from mjx_biped.ga.history import TIMING
+from mjx_biped.ga.state import new_state
+from mjx_biped.log import LOG_NAME
 from mjx_biped.progress import Progress
+from mjx_biped.runs import RunDir
 
 TINY = """
 [run]
@@ -113,8 +116,10 @@ def test_champion_stands_through_the_seed_push(full, tiny_file):
     fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective)
     assert bool(metrics.alive[0, 0]) and not bool(metrics.diverged[0, 0])
     assert float(metrics.time_alive[0, 0]) == pytest.approx(exp.objective.episode.duration, rel=1e-3)
-    # the fresh episode scores what the GA recorded for it
-    assert float(fit[0]) == result.champion["fitness"]
+    # the fresh episode scores what the GA recorded for it. A batch of 1 and the GA's batch of 16
+    # are different XLA programs, so they agree to float32 accumulation over 3000 steps, not
+    # bit for bit (measured: -0.0038037540 vs -0.0038039007); a wrong genome is off by far more.
+    assert float(fit[0]) == pytest.approx(result.champion["fitness"], rel=1e-3)
 
 
 def test_same_seed_is_bit_identical(full, tiny_file, tmp_path):
@@ -211,6 +216,27 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
 def test_resume_and_overwrite_together_is_an_error(tiny_file, tmp_path):
     with pytest.raises(ConfigError, match="choose one"):
         run_evolution(experiment.load(tiny_file), tmp_path, resume=True, overwrite=True)
+
+
+def test_overwrite_removes_every_file_of_the_previous_run(tmp_path):
+    run = RunDir(tmp_path / "run")
+    run.path.mkdir()
+    (run.path / "notes.txt").write_text("mine")
+    run.prepare(resume=False, overwrite=False)  # other files alone are not a run
+    (run.path / "joints_g3_s0.png").write_bytes(b"png")
+    with pytest.raises(ConfigError, match="already holds a run"):  # a plot alone is one
+        run.prepare(resume=False, overwrite=False)
+    (run.path / LOG_NAME).write_bytes(b"mcap")
+    (run.path / "joints_g12_s1.png").write_bytes(b"png")
+    (run.path / "history.csv").write_text("generation\n")
+    checkpoint.save(checkpoint.path_for(run.checkpoints, 2), _tiny_state(), {}, {})
+    run.prepare(resume=False, overwrite=True)
+    assert sorted(p.name for p in run.path.iterdir()) == ["checkpoints", "notes.txt"]
+    assert not run.holds_run() and checkpoint.generations(run.checkpoints) == []
+
+
+def _tiny_state():
+    return new_state(jax.random.PRNGKey(0), np.zeros((2, 3), np.float32), 1)
 
 
 def test_progress_bar_and_lines():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 try:
@@ -120,6 +121,8 @@ BAD = [
     ({"genome": {"encoder": "nope"}}, r"genome\.encoder: unknown encoder 'nope'; valid: .*pd"),
     ({"genome": {"encoder": "pd", "kp_bound": [0, 1]}}, r"genome\.kp_bound: unknown key for encoder 'pd'; valid:"),
     ({"genome": {"encoder": "pd", "kp_bounds": [5, 1]}}, r"genome\.kp_bounds"),
+    ({"genome": {"encoder": "pd", "target": ["a", "b", "c", "d", "e", "f"]}}, r"genome\.target: expected 6 finite"),
+    ({"genome": {"encoder": "staged_pd", "angle_max": [[1.0], [1.0, 2.0]]}}, r"genome\.angle_max: expected a pos"),
     ({"genome": {"init": "file"}}, r"genome\.init_file: needed"),
     ({"genome": {"init": "file", "init_file": "/no/such.json"}}, r"genome\.init_file: no such file"),
     ({"genome": {"init": "lucky"}}, r"genome\.init: must be one of random, manual_pd"),
@@ -147,6 +150,44 @@ def test_genome_file_of_the_wrong_space(tmp_path):
     f.write_text("{not json")
     with pytest.raises(ConfigError, match=r"genome\.init_file: .*not a genome file"):
         experiment.resolve({**SMALL, "genome": {"init": "file", "init_file": str(f)}})
+
+
+GENES = ("a", "b", "c")
+BAD_GENOME_FILES = [
+    ("g.npy", lambda f: np.savez(f.with_suffix(".tmp"), genome=np.zeros(3)), r"not a genome file \(an \.npz archive"),
+    ("g.npy", lambda f: np.save(f, np.array(["x", "y", "z"])), r"expected numeric genes, got dtype <U1"),
+    ("g.npy", lambda f: f.write_bytes(b""), r"not a genome file \(EOFError"),
+    ("g.npy", lambda f: f.write_bytes(b"\x93NUMPY garbage"), r"not a genome file"),
+    (
+        "g.json",
+        lambda f: f.write_text('{"genome": [1, 2, 3], "gene_names": 5}'),
+        r"gene_names: expected a list of strings",
+    ),
+    ("g.json", lambda f: f.write_text('{"genome": [1, 2, 3], "gene_names": "abc"}'), r"gene_names: expected a list"),
+    ("g.json", lambda f: f.write_text('{"genome": [1, 2, 3], "gene_names": ["a", "b", 3]}'), r"gene_names: expected"),
+    ("g.json", lambda f: f.write_text('{"genome": [1, 2, 3], "gene_names": ["a", "b", "d"]}'), r"gene names differ"),
+    ("g.json", lambda f: f.write_text("[1, 2, 3]"), r"not a genome file \(TypeError"),
+    ("g.json", lambda f: f.write_text('{"genome": [[1], [2, 3]]}'), r"not a genome file \(ValueError"),
+]
+
+
+@pytest.mark.parametrize(
+    "name,make,message", BAD_GENOME_FILES, ids=[f"{n}-{i}" for i, (n, _, _) in enumerate(BAD_GENOME_FILES)]
+)
+def test_damaged_genome_files_name_the_file(tmp_path, name, make, message):
+    f = tmp_path / name
+    make(f)
+    if f.with_suffix(".tmp.npz").exists():  # np.savez appends .npz: give the archive the .npy name
+        f.with_suffix(".tmp.npz").rename(f)
+    with pytest.raises(ConfigError, match=r"genome\.init_file: " + re.escape(str(f)) + ": " + message):
+        experiment.load_genome(str(f), GENES)
+
+
+def test_good_genome_files_load(tmp_path):
+    np.save(tmp_path / "g.npy", np.array([1, 2, 3], np.int64))
+    np.testing.assert_array_equal(experiment.load_genome(str(tmp_path / "g.npy"), GENES), [1, 2, 3])
+    (tmp_path / "g.json").write_text('{"genome": [1, 2, 3], "gene_names": ["a", "b", "c"]}')
+    assert experiment.load_genome(str(tmp_path / "g.json"), GENES).dtype == np.float32
 
 
 @settings(max_examples=25, deadline=None)

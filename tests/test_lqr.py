@@ -120,6 +120,14 @@ def test_loader_rejects_bad_files(tmp_path):
         lqr.load_gains(binary)
 
 
+def test_loader_rejects_unreadable_paths(tmp_path):
+    (tmp_path / "dir.json").mkdir()
+    with pytest.raises(LogError, match=r"dir\.json: cannot read the gains file"):
+        lqr.load_gains(tmp_path / "dir.json")
+    with pytest.raises(LogError, match=r"missing\.json: no such gains file"):
+        lqr.load_gains(tmp_path / "missing.json")
+
+
 @settings(max_examples=25, deadline=None)
 @given(rows=st.integers(0, 8), cols=st.integers(0, 14))
 def test_loader_rejects_every_wrong_shape(tmp_path_factory, rows, cols):

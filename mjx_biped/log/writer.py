@@ -49,7 +49,7 @@ _VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "mcap", "mjx-bipe
 # the modules a champion's episodes and fitness are computed by: their source, hashed,
 # tells replay whether a mismatch may come from changed code rather than a damaged log
 _SIM_MODULES = ("mjx_biped.model", "mjx_biped.coords", "mjx_biped.controllers", "mjx_biped.disturbance",
-                "mjx_biped.episode", "mjx_biped.evaluate", "fitness.base")  # fmt: skip
+                "mjx_biped.feet", "mjx_biped.episode", "mjx_biped.evaluate", "fitness.base")  # fmt: skip
 
 
 def code_digest(fitness_module: str) -> str:
