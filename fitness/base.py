@@ -8,43 +8,25 @@ A diverged episode or a non-finite total is the worst fitness, -inf.
 from __future__ import annotations
 
 import abc
-import importlib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 
 import jax.numpy as jnp
 
 from mjx_biped.episode import EpisodeConfig, Metrics
 from mjx_biped.errors import ConfigError
+from mjx_biped.registry import Registry
 
-REGISTRY: dict[str, Callable[..., Fitness]] = {}
 _MODULES = ("standing", "standing_torque", "walking", "walking_cost")
 WORST = -jnp.inf
-
-
-def register(name: str) -> Callable[[type], type]:
-    def deco(cls: type) -> type:
-        REGISTRY[name] = cls
-        cls.name = name
-        return cls
-
-    return deco
-
-
-def _load_all() -> None:
-    for mod in _MODULES:
-        try:
-            importlib.import_module(f"fitness.{mod}")
-        except ModuleNotFoundError as e:  # a fitness file not written yet
-            if e.name != f"fitness.{mod}":
-                raise
+_REGISTRY = Registry("fitness", _MODULES, "fitness", "fitness.name")
+REGISTRY = _REGISTRY.classes  # name -> class, filled as the modules are imported
+register = _REGISTRY.register
+_load_all = _REGISTRY.load_all
 
 
 def get(name: str, weights: Mapping[str, float] | None = None) -> Fitness:
     """The fitness `name` with weights overriding its defaults (unknown term: error)."""
-    _load_all()
-    if name not in REGISTRY:
-        raise ConfigError(f"fitness.name: unknown fitness {name!r}; valid: {', '.join(sorted(REGISTRY))}")
-    return REGISTRY[name](weights or {})
+    return _REGISTRY.lookup(name)(weights or {})
 
 
 class Fitness(abc.ABC):

@@ -8,8 +8,6 @@ Modules register themselves with `@register("name")`; `get(name, **options)` bui
 from __future__ import annotations
 
 import abc
-import importlib
-from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
@@ -17,36 +15,20 @@ import numpy as np
 
 from mjx_biped.controllers import Controller
 from mjx_biped.errors import ConfigError
+from mjx_biped.registry import Registry
 
-REGISTRY: dict[str, Callable[..., Encoder]] = {}
 _MODULES = ("pd", "lqr", "staged_linear", "staged_pd", "trajectory_pd")
-
-
-def register(name: str) -> Callable[[type], type]:
-    def deco(cls: type) -> type:
-        REGISTRY[name] = cls
-        cls.name = name
-        return cls
-
-    return deco
-
-
-def _load_all() -> None:
-    for mod in _MODULES:
-        try:
-            importlib.import_module(f"genomes.{mod}")
-        except ModuleNotFoundError as e:  # an encoder file not written yet
-            if e.name != f"genomes.{mod}":
-                raise
+_REGISTRY = Registry("genomes", _MODULES, "encoder", "genome.encoder")
+REGISTRY = _REGISTRY.classes  # name -> class, filled as the modules are imported
+register = _REGISTRY.register
+_load_all = _REGISTRY.load_all
 
 
 def get(name: str, **options) -> Encoder:
     """The encoder `name` built with its options; unknown names list the valid ones."""
-    _load_all()
-    if name not in REGISTRY:
-        raise ConfigError(f"genome.encoder: unknown encoder {name!r}; valid: {', '.join(sorted(REGISTRY))}")
+    cls = _REGISTRY.lookup(name)
     try:
-        return REGISTRY[name](**options)
+        return cls(**options)
     except ConfigError:  # an option check's own error: it names the option
         raise
     except (TypeError, ValueError) as e:  # an unknown option name, or a value no option check caught

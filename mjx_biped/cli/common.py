@@ -11,30 +11,28 @@ from pathlib import Path
 from mjx_biped.errors import ConfigError
 
 
-def positive(name: str):
+def _number(name: str, strict: bool):
+    """An argparse type: a finite number > 0 (strict) or >= 0, named in its error."""
+    bound = "> 0" if strict else ">= 0"
+
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
-        if not v > 0 or v != v or v == float("inf"):
-            raise argparse.ArgumentTypeError(f"{name}: must be a finite number > 0, got {text}")
+        if not (v > 0 if strict else v >= 0) or v == float("inf"):
+            raise argparse.ArgumentTypeError(f"{name}: must be a finite number {bound}, got {text}")
         return v
 
     return parse
+
+
+def positive(name: str):
+    return _number(name, strict=True)
 
 
 def non_negative(name: str):
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
-        if not v >= 0 or v == float("inf"):
-            raise argparse.ArgumentTypeError(f"{name}: must be a finite number >= 0, got {text}")
-        return v
-
-    return parse
+    return _number(name, strict=False)
 
 
 def write_json_atomic(path: str | os.PathLike, obj) -> None:
