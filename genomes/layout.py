@@ -196,6 +196,39 @@ def host_stages(
     return c
 
 
+def plain_stages(name: str, c: dict[str, np.ndarray]) -> None:
+    """Check that host stages `c` have no bias torque, no ramps and zero rate targets."""
+    require(np.allclose(c["bias"], 0.0), f"encode ({name}): this space has no bias torque")
+    require(np.allclose(c["ramp"], 0.0), f"encode ({name}): this space has no target ramps")
+    require(np.allclose(c["target"][:, NJ:], 0.0), f"encode ({name}): rate targets must be zero")
+
+
+def one_stage(K: jnp.ndarray, target: np.ndarray) -> Controller:
+    """A one-stage controller (traced K (6, 12), host target angles (6,)) that never switches."""
+    f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
+    return Controller(
+        K=K[None],
+        target=f32(np.concatenate([target, np.zeros(NJ)]))[None],
+        bias=jnp.zeros((1, NJ), jnp.float32),
+        duration=f32([np.inf]),
+        ramp=f32([0.0]),
+        switch="time",
+        loop_to=-1,
+    )
+
+
+def one_stage_gains(name: str, controller: Controller, target: np.ndarray) -> np.ndarray:
+    """Host inverse of `one_stage`: the K (6, 12) of a one-stage, bias-free controller at `target`."""
+    c = host(controller)
+    require(c["K"].shape[0] == 1, f"encode ({name}): expected a one-stage controller, got {c['K'].shape[0]} stages")
+    require(
+        np.allclose(c["target"][0], np.concatenate([target, np.zeros(NJ)]), atol=1e-6),
+        f"encode ({name}): target {c['target'][0].tolist()} differs from the space's genome.target",
+    )
+    require(np.allclose(c["bias"][0], 0.0), f"encode ({name}): this space has no bias torque")
+    return c["K"][0]
+
+
 def angle_bounds(angle_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(6,) lower and upper target-angle bounds from per-joint-type maxima (3,)."""
     hi = np.concatenate([angle_max, angle_max])

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from genomes.base import Encoder, register
-from genomes.layout import angles_option, full_target, host, positive_option, require
+from genomes.layout import angles_option, one_stage, one_stage_gains, positive_option
 from mjx_biped.controllers import NJ, NX, Controller
 from mjx_biped.coords import SEED_NAMES, STATE_NAMES
 
@@ -47,24 +47,8 @@ class LQREncoder(Encoder):
         return k_bound(self.k_angle_max, self.k_rate_max)
 
     def decode(self, genome: jnp.ndarray) -> Controller:
-        g = jnp.asarray(genome, jnp.float32)
-        f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
-        return Controller(
-            K=g.reshape(1, NJ, NX),
-            target=full_target(f32(self.target))[None],
-            bias=jnp.zeros((1, NJ), jnp.float32),
-            duration=f32([np.inf]),
-            ramp=f32([0.0]),
-            switch="time",
-            loop_to=-1,
-        )
+        return one_stage(jnp.asarray(genome, jnp.float32).reshape(NJ, NX), self.target)
 
     def encode(self, controller: Controller) -> np.ndarray:
-        c = host(controller)
-        require(c["K"].shape[0] == 1, f"encode (lqr): expected a one-stage controller, got {c['K'].shape[0]} stages")
-        require(
-            np.allclose(c["target"][0], np.concatenate([self.target, np.zeros(NJ)]), atol=1e-6),
-            f"encode (lqr): target {c['target'][0].tolist()} differs from the space's genome.target",
-        )
-        require(np.allclose(c["bias"][0], 0.0), "encode (lqr): this space has no bias torque")
-        return np.clip(c["K"][0].reshape(-1), self.lower, self.upper).astype(np.float32)
+        K = one_stage_gains("lqr", controller, self.target)
+        return np.clip(K.reshape(-1), self.lower, self.upper).astype(np.float32)

@@ -17,13 +17,13 @@ from genomes.layout import (
     angles_option,
     both_legs,
     bounds_option,
-    host,
     legs_equal,
+    one_stage,
+    one_stage_gains,
     pd_gains_of,
     pd_matrix,
-    require,
 )  # fmt: skip
-from mjx_biped.controllers import NJ, Controller
+from mjx_biped.controllers import Controller
 
 
 @register("pd")
@@ -49,26 +49,9 @@ class PDEncoder(Encoder):
 
     def decode(self, genome: jnp.ndarray) -> Controller:
         g = jnp.asarray(genome, jnp.float32)
-        K = pd_matrix(both_legs(g[:3]), both_legs(g[3:6]))
-        f32 = lambda a: jnp.asarray(a, jnp.float32)  # noqa: E731
-        return Controller(
-            K=K[None],
-            target=f32(np.concatenate([self.target, np.zeros(NJ)]))[None],
-            bias=jnp.zeros((1, NJ), jnp.float32),
-            duration=f32([np.inf]),
-            ramp=f32([0.0]),
-            switch="time",
-            loop_to=-1,
-        )
+        return one_stage(pd_matrix(both_legs(g[:3]), both_legs(g[3:6])), self.target)
 
     def encode(self, controller: Controller) -> np.ndarray:
-        c = host(controller)
-        require(c["K"].shape[0] == 1, f"encode (pd): expected a one-stage controller, got {c['K'].shape[0]} stages")
-        kp, kd = pd_gains_of("encode (pd)", c["K"][0])
-        require(
-            np.allclose(c["target"][0], np.concatenate([self.target, np.zeros(NJ)]), atol=1e-6),
-            f"encode (pd): target {c['target'][0].tolist()} differs from the space's genome.target",
-        )
-        require(np.allclose(c["bias"][0], 0.0), "encode (pd): this space has no bias torque")
+        kp, kd = pd_gains_of("encode (pd)", one_stage_gains("pd", controller, self.target))
         genome = np.concatenate([legs_equal("encode (pd): kp", kp), legs_equal("encode (pd): kd", kd)])
         return np.clip(genome, self.lower, self.upper).astype(np.float32)

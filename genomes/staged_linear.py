@@ -30,6 +30,7 @@ from genomes.layout import (
     int_option,
     loop_option,
     per_type_option,
+    plain_stages,
     positive_option,
     require,
     stage_durations,
@@ -91,9 +92,7 @@ class StagedLinearEncoder(LayoutEncoder):
     def encode(self, controller: Controller) -> np.ndarray:
         mid = float(np.mean(self.duration_bounds))
         c = host_stages("staged_linear", controller, self.stages, self.switch, self.loop_to, mid)
-        require(np.allclose(c["bias"], 0.0), "encode (staged_linear): this space has no bias torque")
-        require(np.allclose(c["ramp"], 0.0), "encode (staged_linear): this space has no target ramps")
-        require(np.allclose(c["target"][:, NJ:], 0.0), "encode (staged_linear): rate targets must be zero")
+        plain_stages("staged_linear", c)
         if not self.targets:
             require(
                 np.allclose(c["target"], 0.0),

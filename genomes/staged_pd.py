@@ -35,6 +35,7 @@ from genomes.layout import (
     pd_gains_of,
     pd_matrix,
     per_type_option,
+    plain_stages,
     require,
     stage_durations,
     stage_names,
@@ -116,9 +117,7 @@ class StagedPDEncoder(LayoutEncoder):
     def encode(self, controller: Controller) -> np.ndarray:
         mid = float(np.mean(self.duration_bounds))
         c = host_stages("staged_pd", controller, self.stages, self.switch, self.loop_to, mid)
-        require(np.allclose(c["bias"], 0.0), "encode (staged_pd): this space has no bias torque")
-        require(np.allclose(c["ramp"], 0.0), "encode (staged_pd): this space has no target ramps")
-        require(np.allclose(c["target"][:, NJ:], 0.0), "encode (staged_pd): rate targets must be zero")
+        plain_stages("staged_pd", c)
         gains = [host_gains(f"encode (staged_pd) stage {i}", K, self.legs) for i, K in enumerate(c["K"])]
         parts = {
             "kp": np.stack([g[0] for g in gains]),
