@@ -84,6 +84,10 @@ class Metrics:
     foot_slip: jnp.ndarray  # max horizontal drift of a foot while it stays on the ground
     last_unsettled: jnp.ndarray  # last time the pose was not settled
     final_state: jnp.ndarray  # (12,) seed state at the end (or at the fall)
+    work: jnp.ndarray  # J: integral of sum_j |torque_j x rate_j| (seed rates: ankle = absolute calf rate)
+    first_step_time: jnp.ndarray  # s: time of the first step (0 if none)
+    last_step_time: jnp.ndarray  # s: time of the latest step (0 if none)
+    step_length_sum: jnp.ndarray  # m: sum over steps of how far the landing foot is ahead of the other
 
     @property
     def distance(self) -> jnp.ndarray:
@@ -169,6 +173,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     mass = TOTAL_MASS
     grf_h = mass * acc[0] - pushes.at(t - dt, dt)
     grf_v = mass * (acc[1] + GRAVITY)
+    any_step = jnp.any(stepped)
     heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius
     slip = jnp.max(jnp.where(contacts, jnp.abs(feet_x - feet_state.anchor), 0.0))
     angles_err = jnp.max(jnp.abs(x[:6]))
@@ -202,6 +207,10 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         foot_slip=jnp.where(live, jnp.maximum(m.foot_slip, slip), m.foot_slip),
         last_unsettled=jnp.where(live & unsettled, t + dt, m.last_unsettled),
         final_state=jnp.where(live, seed_state(d_new), m.final_state),
+        work=integ(m.work, jnp.sum(jnp.abs(acting * x[6:]))),
+        first_step_time=jnp.where(live & any_step & (m.steps == 0), t, m.first_step_time),
+        last_step_time=jnp.where(live & any_step, t, m.last_step_time),
+        step_length_sum=add(m.step_length_sum, jnp.sum(jnp.where(stepped, feet_x - feet_x[::-1], 0.0))),
     )
     return _Carry(d_new, cstate, m, contacts, feet_state, com, vel, acting, c.n_alive + live)
 
@@ -248,7 +257,8 @@ def episode(
         vel_sq=f(0), pitch_rate_sq=f(0), speed_err_sq=f(0), swing_clear_sq=f(0), grf_h_sq=f(0), grf_v_err_sq=f(0),
         contact_time=jnp.zeros(2), touchdowns=jnp.zeros(2, jnp.int32), steps=jnp.int32(0),
         com0=com, com=com, com_max_dev=f(0), com_path=f(0), foot_slip=f(0),
-        last_unsettled=f(0), final_state=x,
+        last_unsettled=f(0), final_state=x, work=f(0), first_step_time=f(0), last_step_time=f(0),
+        step_length_sum=f(0),
     )  # fmt: skip
     contacts = foot_contacts(biped, d)
     c = _Carry(
