@@ -17,7 +17,7 @@ from mjx_biped.controllers import Controller
 from mjx_biped.errors import ConfigError
 from mjx_biped.registry import Registry
 
-_MODULES = ("pd", "lqr", "staged_linear", "staged_pd", "trajectory_pd")
+_MODULES = ("pd", "lqr", "staged_linear", "staged_pd", "trajectory_pd", "gait")
 _REGISTRY = Registry("genomes", _MODULES, "encoder", "genome.encoder")
 REGISTRY = _REGISTRY.classes  # name -> class, filled as the modules are imported
 register = _REGISTRY.register

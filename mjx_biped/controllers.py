@@ -6,7 +6,9 @@ A PD stage is the K with diag(Kp) on the angles and diag(Kd) on the rates. A sta
 its angle target linearly from the pose at which the stage began to `target` over `ramp`
 seconds (the seed's "PD with trajectories"). Stages switch after `duration` seconds, on a
 foot touching down, or on either (static `switch`); after the last stage the controller
-holds it, or cycles back to stage `loop_to`.
+holds it, or cycles back to stage `loop_to`. A touchdown is any foot's, unless the static
+`switch_foot` names per stage the foot whose touchdown ends it (0 left, 1 right, -1 either):
+a gait's swing phase ends when its swing foot lands, not when the stance foot bounces.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class Controller:
     ramp: jnp.ndarray  # (S,) seconds to reach the angle target; 0 = at once
     switch: str = static_field(default="time")
     loop_to: int = static_field(default=-1)  # -1: hold the last stage
+    switch_foot: tuple[int, ...] = static_field(default=())  # per stage; () = either foot everywhere
 
     @property
     def n_stages(self) -> int:
@@ -164,9 +167,18 @@ def init_state(x: jnp.ndarray, t: jnp.ndarray) -> ControllerState:
 def act(
     ctrl: Controller, state: ControllerState, x: jnp.ndarray, t: jnp.ndarray, touchdown: jnp.ndarray
 ) -> tuple[jnp.ndarray, ControllerState]:
-    """Torques (6,) for seed state x at time t; switches stage first when due."""
+    """Torques (6,) for seed state x at time t; switches stage first when due.
+
+    `touchdown`: a foot touched down this step, () for either foot or (2,) [left, right]."""
     n = ctrl.n_stages
     s = state.stage
+    touchdown = jnp.asarray(touchdown)
+    if touchdown.ndim == 1:
+        if ctrl.switch_foot:
+            feet = jnp.asarray(ctrl.switch_foot, jnp.int32)[s]
+            touchdown = jnp.where(feet < 0, jnp.any(touchdown), touchdown[jnp.clip(feet, 0, 1)])
+        else:
+            touchdown = jnp.any(touchdown)
     if n > 1:
         elapsed = t - state.t0
         due = {

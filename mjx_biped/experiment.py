@@ -78,7 +78,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "encoder": Key("pd"),  # the encoder's own options are further keys of [genome]
         "init": Key("random", _one_of(INITS)),
         "init_file": Key(""),
-        "init_scale": Key(1.0, lambda v: None if v > 0 and math.isfinite(v) else "must be finite and > 0"),
+        # 0: every genome is the start genome (a one-generation run evaluates a hand-made controller)
+        "init_scale": Key(1.0, lambda v: None if v >= 0 and math.isfinite(v) else "must be finite and >= 0"),
     },
     "fitness": {"name": Key("standing"), "weights": Key({}), "aggregate": Key("mean", _one_of(AGGREGATES))},
     "ga": _from_dataclass(GAOptions),

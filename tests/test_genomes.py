@@ -31,18 +31,19 @@ VARIANTS = [(n, {}) for n in NAMES] + [
     ("staged_pd", {"switch": "touchdown"}),
     ("trajectory_pd", {"gains": "per_stage", "legs": "per_leg", "ramp": "full", "ankle_bias": False}),
     ("trajectory_pd", {"stages": 3, "switch": "touchdown", "loop_to": 1}),
+    ("gait", {"steps": 4}),
 ]
 IDS = [f"{n}-{'-'.join(f'{k}={v}' for k, v in o.items()) or 'default'}" for n, o in VARIANTS]
 ENCODERS = {i: genomes.get(n, **o) for i, (n, o) in zip(IDS, VARIANTS, strict=True)}
 
 
 def test_registry_has_every_encoder():
-    assert NAMES == ["lqr", "pd", "staged_linear", "staged_pd", "trajectory_pd"]
+    assert NAMES == ["gait", "lqr", "pd", "staged_linear", "staged_pd", "trajectory_pd"]
 
 
 def test_default_sizes():
     sizes = {n: genomes.get(n).size for n in NAMES}
-    assert sizes == {"pd": 6, "lqr": 72, "staged_linear": 219, "staged_pd": 39, "trajectory_pd": 46}
+    assert sizes == {"pd": 6, "lqr": 72, "staged_linear": 219, "staged_pd": 39, "trajectory_pd": 46, "gait": 26}
     assert sizes["staged_linear"] > 200  # the seed's "over 200 elements"
 
 
@@ -111,6 +112,8 @@ def in_space(enc, rng: np.random.Generator) -> C.Controller:
         return C.pd(u(0, 5000, 3), u(0, 300, 3), target=enc.target)
     if name == "lqr":
         return C.linear(u(-300, 300, (6, 12)), target=enc.target)
+    if name == "gait":  # its laws exist only as decoded genes: a random genome, on the host
+        return jax.tree_util.tree_map(np.asarray, enc.decode(jnp.asarray(u(enc.lower, enc.upper, enc.size), jnp.float32)))
     S, sw, lp = enc.stages, enc.switch, enc.loop_to
     dur = np.full(S, np.inf) if sw == "touchdown" else u(0.05, 1.0, S)
     if name == "staged_linear":
@@ -139,6 +142,10 @@ def test_decode_encode_round_trip(enc):
 
 
 def test_manual_pd_lifts_into_every_space(enc):
+    if enc.name == "gait":  # a mirrored gait has no standing-only member
+        with pytest.raises(ConfigError, match="encode"):
+            enc.encode(C.manual_pd())
+        return
     if np.any(getattr(enc, "target", np.zeros(6)) != 0):  # a space around another pose
         with pytest.raises(ConfigError, match="genome.target"):
             enc.encode(C.manual_pd())
@@ -165,7 +172,11 @@ def outside(enc) -> list[C.Controller]:
         out.append(C.linear(coupled))
         if getattr(enc, "legs", "shared") == "shared":
             out.append(C.pd(np.arange(1, 7) * 100.0, 100.0))
-    if enc.name in ("pd", "lqr"):
+    if enc.name == "gait":
+        good = enc.decode(enc.init(jax.random.PRNGKey(3), 1)[0])
+        out.append(good.replace(K=good.K.at[:, 3, 0].set(7.0)))  # a swing-ankle gain: not a gait law
+        out.append(C.staged([C.manual_pd()] * enc.n_stages, [0.5] * enc.n_stages))
+    elif enc.name in ("pd", "lqr"):
         out.append(C.staged([C.manual_pd()] * 2, [0.5, 0.5]))
     else:
         S = enc.stages
@@ -208,6 +219,9 @@ def test_encode_batch_is_shape_error():
         ("trajectory_pd", {"gains": "each"}, "genome.gains"),
         ("trajectory_pd", {"angle_max": [1.0, -1.0, 1.0]}, "genome.angle_max"),
         ("trajectory_pd", {"bias_max": float("nan")}, "genome.bias_max"),
+        ("gait", {"steps": 1}, "genome.steps"),
+        ("gait", {"steps": -2}, "genome.steps"),
+        ("gait", {"kp_bounds": (1.0, 1.0)}, "genome.kp_bounds"),
     ],
 )
 def test_bad_options_name_the_key(name, opts, key):
