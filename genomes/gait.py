@@ -182,8 +182,11 @@ class GaitEncoder(LayoutEncoder):
         K = np.asarray(controller.K, np.float64)
         require(K.ndim == 3 and K.shape == (self.n_stages, NJ, NX), f"encode (gait): expected {self.n_stages} stages")
         like = self.decode(jnp.asarray(self.lower, jnp.float32))
-        same = (controller.switch, controller.loop_to, controller.switch_foot) == (like.switch, like.loop_to, like.switch_foot)
-        require(same, "encode (gait): switching differs from the space's (either, swing-foot touchdowns)")
+        switching = lambda c: (c.switch, c.loop_to, c.switch_foot)  # noqa: E731
+        require(
+            switching(controller) == switching(like),
+            "encode (gait): switching differs from the space's (either, swing-foot touchdowns)",
+        )
         target, bias = np.asarray(controller.target, np.float64), np.asarray(controller.bias, np.float64)
         duration, ramp = np.asarray(controller.duration, np.float64), np.asarray(controller.ramp, np.float64)
         k0 = K[0]

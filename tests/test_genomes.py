@@ -113,7 +113,8 @@ def in_space(enc, rng: np.random.Generator) -> C.Controller:
     if name == "lqr":
         return C.linear(u(-300, 300, (6, 12)), target=enc.target)
     if name == "gait":  # its laws exist only as decoded genes: a random genome, on the host
-        return jax.tree_util.tree_map(np.asarray, enc.decode(jnp.asarray(u(enc.lower, enc.upper, enc.size), jnp.float32)))
+        genome = jnp.asarray(u(enc.lower, enc.upper, enc.size), jnp.float32)
+        return jax.tree_util.tree_map(np.asarray, enc.decode(genome))
     S, sw, lp = enc.stages, enc.switch, enc.loop_to
     dur = np.full(S, np.inf) if sw == "touchdown" else u(0.05, 1.0, S)
     if name == "staged_linear":
