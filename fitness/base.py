@@ -16,7 +16,7 @@ from mjx_biped.episode import EpisodeConfig, Metrics
 from mjx_biped.errors import ConfigError
 from mjx_biped.registry import Registry
 
-_MODULES = ("standing", "standing_torque", "walking", "walking_cost")
+_MODULES = ("standing", "standing_torque", "walking", "walking_cost", "walking_speed")
 WORST = -jnp.inf
 _REGISTRY = Registry("fitness", _MODULES, "fitness", "fitness.name")
 REGISTRY = _REGISTRY.classes  # name -> class, filled as the modules are imported

@@ -49,7 +49,7 @@ def scores(name, m, weights=None):
 
 
 def test_registry_has_every_fitness():
-    assert NAMES == ["standing", "standing_torque", "walking", "walking_cost"]
+    assert NAMES == ["standing", "standing_torque", "walking", "walking_cost", "walking_speed"]
 
 
 def test_the_episodes_are_what_the_tests_assume(metrics):
@@ -170,3 +170,26 @@ def test_walking_rewards_distance_and_steps(metrics):
     assert np.all(scores("walking", more_steps)[0][ok] > base[ok])
     _, terms = scores("walking", further)
     np.testing.assert_allclose(terms["distance"], np.asarray(further.distance), rtol=1e-6)
+
+
+def test_walking_speed_caps_what_a_gait_can_gain(metrics):
+    """Distance and steps pay up to the target speed and step rate, no further: a throw or a
+    run of taps gains nothing over walking; falling loses the time."""
+    from fitness.walking_speed import STEP_RATE
+
+    base, terms = scores("walking_speed", metrics)
+    ok = np.isfinite(base)
+    target = CFG.target_speed * CFG.duration
+    com = np.asarray(metrics.com)
+    at = lambda d: metrics.replace(com=jnp.asarray(com + np.array([d, 0.0], np.float32)))  # noqa: E731
+    beyond, far = scores("walking_speed", at(target + 1.0))[1], scores("walking_speed", at(100 * target))[1]
+    np.testing.assert_allclose(far["progress"][ok], 1.0)
+    np.testing.assert_array_equal(beyond["progress"][ok], far["progress"][ok])
+    cap = int(np.ceil(STEP_RATE * CFG.duration))
+    capped, many = (scores("walking_speed", metrics.replace(steps=metrics.steps * 0 + n))[1] for n in (cap, 1000))
+    np.testing.assert_allclose(many["steps"], capped["steps"])
+    np.testing.assert_allclose(many["steps"][ok], 1.0)
+    m, z = ROW["manual"], ROW["zero"]
+    assert terms["time"][m] == 1.0 and terms["time"][z] < 1.0 and base[m] > base[z]
+    assert np.all(terms["effort"][ok] <= 0) and np.all(terms["effort"][ok] >= -2.0)
+    assert np.all(base[np.asarray(metrics.diverged)] == -np.inf)
