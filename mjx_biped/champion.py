@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -10,6 +11,9 @@ from mjx_biped.controllers import Controller
 from mjx_biped.disturbance import Push
 from mjx_biped.evaluate import Objective
 from mjx_biped.model import BipedConfig
+
+if TYPE_CHECKING:
+    from mjx_biped.log.resim import Resim
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,7 +32,8 @@ class RunSpec:
 
 @dataclasses.dataclass(frozen=True)
 class ChampionRecord:
-    """The best individual of one generation, as the GA scored it (host numpy values)."""
+    """The best individual of one generation, as the GA scored it (host numpy values), and,
+    when the run made it, its re-simulation alone (what logs, champion.json and replay report)."""
 
     generation: int
     genome: np.ndarray  # (size,)
@@ -36,8 +41,9 @@ class ChampionRecord:
     fitness: float  # as scored in the population (aggregate over scenarios)
     terms: dict[str, float]  # every fitness term (mean over scenarios)
     metrics: dict[str, np.ndarray]  # the champion's Metrics fields, (E, ...) per scenario
-    best_ever_fitness: float
+    best_ever_fitness: float  # the hall of fame's best (re-simulated, reproducing) fitness after this generation
     stats: dict[str, float]  # population best / mean / std of fitness and terms, steps/s, ...
+    resim: Resim | None = None  # the run's re-simulation of this champion (a logger may make its own)
 
 
 class GenerationSink:

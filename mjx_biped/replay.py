@@ -23,6 +23,7 @@ from mjx_biped.champion import RunSpec
 from mjx_biped.controllers import Controller
 from mjx_biped.episode import broadcast
 from mjx_biped.errors import BipedError, LogError
+from mjx_biped.ga.reproduce import reproduces, tolerance
 from mjx_biped.log.frames import TRAJECTORY_FIELDS
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
@@ -216,6 +217,15 @@ def version_notes(log: RunLog) -> list[str]:
     return notes
 
 
+def logged_reproduces(summary: dict) -> bool:
+    """Whether a generation's re-simulation reproduced the GA's score (as logged, or as
+    `ga.reproduce` judges the logged numbers in a log written before the check)."""
+    if "reproduces" in summary:
+        return bool(summary["reproduces"])
+    ga, resim = number(summary["ga_fitness"], "summary.ga_fitness"), number(summary["fitness"], "summary.fitness")
+    return reproduces(ga, resim)
+
+
 def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
     """A human summary of a replay: fitness and terms, steps, falls, touchdowns, the checks."""
     s = r.logged
@@ -225,6 +235,10 @@ def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
     lines += [f"  note: {n}" for n in version_notes(log)]
     lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
                  f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
+    if not logged_reproduces(s):
+        lines.append(f"  note: the champion alone does not reproduce the GA's score (tolerance "
+                     f"{tolerance(number(s['ga_fitness'], 'summary.ga_fitness')):.3g}); its result is the "
+                     "re-simulation")  # fmt: skip
     if r.terms:
         lines.append("  terms: " + ", ".join(f"{k}={v:.6g}" for k, v in sorted(r.terms.items())))
     steps = round(log.run["duration"] / log.run["timestep"])

@@ -17,17 +17,21 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from mjx_biped import checkpoint, experiment, model
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
-from mjx_biped.evaluate import score_jit
+from mjx_biped.evaluate import champion_episodes, score_jit
+from mjx_biped.ga import evolution
+from mjx_biped.ga.engine import Engine
 from mjx_biped.ga.evolution import run_evolution
 from mjx_biped.ga.history import TIMING
+from mjx_biped.ga.problem import biped_evaluate
 from mjx_biped.ga.state import new_state
-from mjx_biped.log import LOG_NAME
+from mjx_biped.log import LOG_NAME, ChampionLogger, read_log
 from mjx_biped.progress import Progress
 from mjx_biped.runs import RunDir
 
@@ -116,10 +120,13 @@ def test_champion_stands_through_the_seed_push(full, tiny_file):
     fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective)
     assert bool(metrics.alive[0, 0]) and not bool(metrics.diverged[0, 0])
     assert float(metrics.time_alive[0, 0]) == pytest.approx(exp.objective.episode.duration, rel=1e-3)
-    # the fresh episode scores what the GA recorded for it. A batch of 1 and the GA's batch of 16
-    # are different XLA programs, so they agree to float32 accumulation over 3000 steps, not
-    # bit for bit (measured: -0.0038037540 vs -0.0038039007); a wrong genome is off by far more.
-    assert float(fit[0]) == pytest.approx(result.champion["fitness"], rel=1e-3)
+    # the reported fitness is the champion alone, bit for bit (on the CPU, with the log's frames);
+    # the GA's score beside it comes from its batch of 16, another XLA program: they agree to
+    # float32 accumulation over the episode (measured: -0.0038037540 vs -0.0038039007)
+    alone = champion_episodes(model.load(exp.biped), exp.encoder.decode(genome), exp.scenarios, exp.objective,
+                              exp.log.record_every)  # fmt: skip
+    assert float(alone[0]) == result.champion["fitness"] and result.champion["reproduces"] is True
+    assert float(fit[0]) == pytest.approx(result.champion["ga_fitness"], rel=1e-3)
 
 
 def test_same_seed_is_bit_identical(full, tiny_file, tmp_path):
@@ -168,6 +175,8 @@ def test_sinks_are_told_everything(full, tiny_file):
     h = result.history.columns
     for r in sink.records:
         assert r.fitness == h["fitness_best"][r.generation]
+        assert r.resim.fitness == h["fitness_resim"][r.generation] and h["reproduces"][r.generation] == 1
+        assert r.resim.terms == {t: h[f"{t}_resim"][r.generation] for t in r.terms}
         assert r.best_ever_fitness == h["best_ever"][r.generation]
         np.testing.assert_array_equal(r.genome, result.history.champions[r.generation])
         assert r.controller.K.shape == (1, 6, 12) and r.metrics["alive"].shape == (1,)
@@ -186,7 +195,8 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
     out = tmp_path / "cli"
     assert main(["evolve", str(tiny_file), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "gen 4/4  best" in printed and "steps/s  ETA" in printed and "best fitness" in printed
+    assert "gen 4/4  best" in printed and "steps/s  ETA" in printed
+    assert "re-simulated alone; GA score" in printed and "does not reproduce" not in printed
     names = {p.name for p in out.iterdir()}
     assert {"config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "checkpoints"} <= names
     assert "champions.mcap" in names
@@ -199,7 +209,12 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
     assert written.fingerprint() == exp.fingerprint()
     rows = (out / "history.csv").read_text().splitlines()
     assert len(rows) == 5 and rows[0].startswith("generation,fitness_best,fitness_mean,fitness_std")
+    assert ",best_ever,fitness_resim,reproduces," in rows[0]
     champ = json.loads((out / "champion.json").read_text())
+    # champion.json reports what the log's re-simulation of that generation holds (what replay reproduces)
+    logged = read_log(out).get(champ["generation"]).summary
+    assert champ["fitness"] == logged["fitness"] and champ["ga_fitness"] == logged["ga_fitness"]
+    assert champ["reproduces"] is logged["reproduces"] is True
     assert champ["gene_names"] == list(exp.encoder.gene_names) and len(champ["genome"]) == 6
     assert np.asarray(champ["controller"]["K"]).shape == (1, 6, 12)
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
@@ -251,3 +266,118 @@ def test_progress_bar_and_lines():
     buf = io.StringIO()
     Progress(3, stream=buf, live=False).generation(2, -float("inf"), float("nan"), 1.0, 10.0, 0.0)
     assert buf.getvalue() == "gen 3/3  best -inf  mean nan  best ever 1  10 steps/s  ETA 0s\n"
+
+
+# ---- champions that do not reproduce alone ----
+
+BOOST = 1.0  # what the fake population program adds to every child's score (far beyond the 1 % tolerance)
+
+
+def _boosting_engine(exp) -> Engine:
+    """The biped engine, except that the population program scores every genome that is not in
+    the initial population BOOST higher than it scores alone: from generation 1 on, a child that
+    stands is the GA's champion, and re-simulated alone it does not reproduce."""
+    enc = exp.encoder
+    eng = Engine(exp.ga, enc.lower, enc.upper, enc.sigma(), biped_evaluate(enc, exp.objective), host_hall_of_fame=True)
+    k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
+    first = eng.init(k_ga, exp.initial_population(k_init)).population
+    real = eng.evaluate
+
+    def evaluate(context, genomes):
+        fit, terms, metrics = real(context, genomes)
+        new = ~jnp.any(jnp.all(genomes[:, None, :] == first[None], axis=-1), axis=1)
+        return fit + jnp.where(new, BOOST, 0.0), terms, metrics
+
+    eng.evaluate = evaluate
+    return eng
+
+
+class _Reusing(ChampionLogger):
+    """A champion logger that notes whether it wrote the run's own re-simulation."""
+
+    reused: list
+
+    def _resimulated(self, record):
+        mine = record.resim is not None and record.resim.program == self._resim.program
+        self.reused = getattr(self, "reused", []) + [mine]
+        return super()._resimulated(record)
+
+
+@pytest.fixture(scope="module")
+def boosted(tiny_file, tmp_path_factory):
+    exp = experiment.load(tiny_file)
+    eng = _boosting_engine(exp)
+    out = tmp_path_factory.mktemp("runs") / "boosted"
+    logger = _Reusing(out / LOG_NAME, record_dt=exp.log.record_every * exp.biped.timestep)
+    buf = io.StringIO()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(evolution, "engine_for", lambda e: eng)
+        result = run_evolution(exp, out, sinks=[logger], progress=Progress(exp.generations, stream=buf, live=False))
+    return exp, eng, result, logger, buf.getvalue()
+
+
+def test_a_champion_that_does_not_reproduce_is_flagged_and_kept_out(boosted):
+    exp, eng, result, logger, printed = boosted
+    h, champions = result.history.columns, result.history.champions
+    k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
+    first = np.asarray(eng.init(k_ga, exp.initial_population(k_init)).population)
+    child = np.array([not np.any(np.all(c == first, axis=1)) for c in champions])
+    assert not child[0] and child.any()  # generation 0 reproduces; a boosted child takes over later
+    np.testing.assert_array_equal(h["reproduces"], ~child)
+    gap = h["fitness_best"] - h["fitness_resim"]
+    assert np.all(np.abs(gap[child] - BOOST) < 1e-3) and np.all(np.abs(gap[~child]) <= 1e-4)
+    # the hall of fame holds only champions that reproduce, with their re-simulated fitness, best first
+    hof = result.state.hall_of_fame
+    members = np.isfinite(np.asarray(hof.fitness))
+    assert members.any()
+    for genome, fit in zip(np.asarray(hof.genomes)[members], np.asarray(hof.fitness)[members], strict=True):
+        g = [i for i in range(len(champions)) if np.array_equal(champions[i], genome)]
+        assert g and not child[g[0]] and fit == np.float32(h["fitness_resim"][g[0]])
+    assert np.all(np.diff(np.asarray(hof.fitness)[members]) <= 0)
+    ok = h["reproduces"] == 1
+    np.testing.assert_array_equal(h["best_ever"], np.maximum.accumulate(np.where(ok, h["fitness_resim"], -np.inf)))
+    # champion.json: the best reproducing champion, its re-simulated result, the GA's beside it
+    champ = result.champion
+    best = int(np.flatnonzero(ok)[np.argmax(h["fitness_resim"][ok])])
+    assert champ["generation"] == best and champ["reproduces"] is True
+    assert champ["fitness"] == h["fitness_resim"][best] == float(hof.fitness[0])
+    assert champ["ga_fitness"] == h["fitness_best"][best] and champ["fitness"] < h["fitness_best"].max()
+    assert champ["terms"]["time"] == h["time_resim"][best] and champ["ga_terms"]["time"] == h["time_champion"][best]
+    summary = json.loads((result.out_dir / "summary.json").read_text())
+    assert summary["reproduction"]["not_reproducing"] == [int(g) for g in np.flatnonzero(child)]
+    assert summary["best_fitness"] == champ["fitness"] and summary["best_ga_fitness"] == champ["ga_fitness"]
+    header = (result.out_dir / "history.csv").read_text().splitlines()[0].split(",")
+    assert {"fitness_resim", "reproduces", "time_resim"} <= set(header)
+    bad = int(np.flatnonzero(child)[0])
+    assert f"gen {bad + 1}: the champion does not reproduce alone: GA" in printed
+    assert f"gen {best + 1}: the champion does not" not in printed
+
+
+def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys):
+    exp, _, result, logger, _ = boosted
+    h = result.history.columns
+    assert logger.reused and all(logger.reused)  # the run's re-simulation, written as it is
+    log = read_log(result.out_dir / LOG_NAME)
+    for g in range(exp.generations):
+        gen = log.get(g)
+        ok = bool(h["reproduces"][g])
+        assert gen.summary["reproduces"] is ok and gen.fitness["reproduces"] is ok and gen.champion["reproduces"] is ok
+        assert gen.summary["fitness"] == gen.fitness["resim_fitness"] == h["fitness_resim"][g]
+        assert gen.champion["fitness"] == gen.summary["ga_fitness"] == h["fitness_best"][g]
+        assert gen.champion["best_ever_fitness"] == h["best_ever"][g]
+    bad = int(np.flatnonzero(h["reproduces"] == 0)[0])
+    assert main(["replay", str(result.out_dir), "--generation", str(bad)]) == 0  # the re-simulation replays
+    out = capsys.readouterr().out
+    assert "check fitness (bit-identical): ok" in out and "does not reproduce the GA's score" in out
+    assert main(["replay", str(result.out_dir), "--generation", str(result.champion["generation"])]) == 0
+    out = capsys.readouterr().out
+    assert f"replayed {result.champion['fitness']!r}" in out and "does not reproduce" not in out
+
+
+def test_resume_keeps_the_checked_hall_of_fame(boosted, tiny_file, tmp_path):
+    exp, eng, result, _, _ = boosted
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(evolution, "engine_for", lambda e: eng)
+        run_evolution(experiment.load(tiny_file, ["run.generations=2"]), tmp_path / "r")
+        resumed = run_evolution(exp, tmp_path / "r", resume=True)
+    assert_same_run(result, resumed)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -12,6 +14,7 @@ from hypothesis import strategies as st
 from mjx_biped.errors import ConfigError
 from mjx_biped.ga import Engine, GAOptions, from_score, selection, variation
 from mjx_biped.ga.hall_of_fame import update as update_hof
+from mjx_biped.ga.reproduce import ABS_TOL, admit, check_chunk, reproduces, tolerance
 from mjx_biped.ga.state import HallOfFame
 
 G = 8
@@ -262,3 +265,50 @@ def test_bad_options_name_the_key():
         engine(elitism=8).init(jax.random.PRNGKey(0), jnp.zeros((8, G)))
     with pytest.raises(ConfigError, match="bounds"):
         Engine(GAOptions(), np.full(G, np.inf), np.full(G, 1.0), np.ones(G), from_score(sphere))
+
+
+def test_reproduces_within_one_percent_or_the_floor():
+    assert reproduces(10.0, 10.09) and not reproduces(10.0, 10.11)  # 1 % of the GA's score
+    assert reproduces(-10.0, -9.91) and not reproduces(-10.0, -9.89)
+    assert not reproduces(23.43, 6.95) and not reproduces(23.43, 13.54)  # the chaotic walker
+    # near 0 the absolute floor decides: float32 noise passes, a one-step change of fall time does not
+    assert reproduces(-0.0038037540, -0.0038039007) and reproduces(0.0, 0.9 * ABS_TOL)
+    assert not reproduces(0.0, 1.1 * ABS_TOL) and not reproduces(-0.005, -0.005 - 10 * 1e-3 / 3.0)
+    assert tolerance(-0.005) == ABS_TOL and tolerance(50.0) == pytest.approx(0.5)
+    inf = float("inf")
+    assert reproduces(-inf, -inf)  # diverged both ways: the same result
+    assert not reproduces(-inf, -5.0) and not reproduces(5.0, -inf) and not reproduces(5.0, float("nan"))
+
+
+def test_hall_of_fame_admits_only_reproducing_champions_ranked_by_resimulation():
+    hof = HallOfFame(jnp.zeros((3, 2)), jnp.full((3,), -jnp.inf))
+    a, b, c = np.array([1.0, 1.0]), np.array([2.0, 2.0]), np.array([3.0, 3.0])
+    hof = admit(hof, a, 5.0, 5.01)
+    np.testing.assert_array_equal(np.asarray(hof.fitness), np.float32([5.01, -np.inf, -np.inf]))
+    hof = admit(hof, b, 9.0, 4.0)  # the GA's best, but alone it scores 4: never a member
+    np.testing.assert_array_equal(np.asarray(hof.fitness), np.float32([5.01, -np.inf, -np.inf]))
+    hof = admit(hof, c, 4.99, 5.02)  # a lower GA score, a higher re-simulated one: ranked first
+    np.testing.assert_array_equal(np.asarray(hof.genomes[:2]), [c, a])
+    np.testing.assert_array_equal(np.asarray(hof.fitness[:2]), np.float32([5.02, 5.01]))
+    hof = admit(hof, a, 5.0, 5.01)  # the same champion again (an elite): no copy
+    np.testing.assert_array_equal(np.asarray(hof.fitness), np.float32([5.02, 5.01, -np.inf]))
+    # a chunk: checks per generation, the hall of fame's best after each
+    r = lambda f: SimpleNamespace(fitness=f, terms={"t": 2 * f})  # noqa: E731
+    empty = HallOfFame(jnp.zeros((3, 2)), jnp.full((3,), -jnp.inf))
+    rep, hof = check_chunk(np.float32([9.0, 5.0, 6.0]), np.stack([b, a, c]), [r(4.0), r(5.01), r(6.0)], empty)
+    np.testing.assert_array_equal(rep.reproduces, [False, True, True])
+    np.testing.assert_array_equal(rep.best_ever, [-np.inf, np.float32(5.01), 6.0])
+    np.testing.assert_array_equal(rep.terms["t"], [8.0, 10.02, 12.0])
+    np.testing.assert_array_equal(np.asarray(hof.genomes[:2]), [c, a])
+
+
+def test_host_hall_of_fame_is_left_to_the_caller():
+    scan, host = engine(), Engine(GAOptions(), np.full(G, LO), np.full(G, HI), np.full(G, 1.0), from_score(sphere),
+                                  host_hall_of_fame=True)  # fmt: skip
+    a, sa = scan.run(start(scan), None, k=5)
+    b, sb = host.run(start(host), None, k=5)
+    np.testing.assert_array_equal(np.asarray(b.hall_of_fame.fitness), -np.inf)  # untouched
+    assert np.all(np.isfinite(np.asarray(a.hall_of_fame.fitness)))
+    # the hall of fame never feeds selection: the populations are the same
+    np.testing.assert_array_equal(np.asarray(a.population), np.asarray(b.population))
+    np.testing.assert_array_equal(np.asarray(sa.best), np.asarray(sb.best))

@@ -73,8 +73,8 @@ def test_replay_cli(log, capsys, tmp_path):
 class _WrongLogger(ChampionLogger):
     """Logs a re-simulated fitness that is off by one ulp-ish: replay must refuse it."""
 
-    def _resimulate(self, g, base, end, champion):
-        out = super()._resimulate(g, base, end, champion)
+    def _write_episodes(self, g, base, end, champion, r):
+        out = super()._write_episodes(g, base, end, champion, r)
         return {**out, "fitness": float(np.nextafter(np.float32(out["fitness"]), np.float32(0)))}
 
 

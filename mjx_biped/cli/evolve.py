@@ -43,6 +43,11 @@ def command(args: argparse.Namespace) -> str:
     return " ".join(parts + ([f"--out {args.out}"] if args.out else []))
 
 
+def _span(gens: list[int], most: int = 8) -> str:
+    shown = ", ".join(str(g) for g in gens[:most])
+    return shown + (f", ... ({len(gens) - most} more)" if len(gens) > most else "")
+
+
 def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     exp = experiment.load(args.experiment, args.overrides)
     out = args.out or f"{DEFAULT_ROOT}/{exp.name}"
@@ -72,11 +77,16 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     except KeyboardInterrupt:
         return 130
     s = result.summary
-    fit = s["best_fitness"]
-    fit = f"{fit:.6g}" if isinstance(fit, float) and math.isfinite(fit) else str(fit)
+    show = lambda v: f"{v:.6g}" if isinstance(v, float) and math.isfinite(v) else str(v)  # noqa: E731
     if not args.quiet:
         terms = ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in s["best_terms"].items())
-        print(f"best fitness {fit} (generation {s['best_generation']}): {terms}")
+        how = "re-simulated alone" + ("" if s["best_reproduces"] else "; no champion reproduced its GA score")
+        print(f"best fitness {show(s['best_fitness'])} (generation {s['best_generation']}, {how}; "
+              f"GA score {show(s['best_ga_fitness'])}): {terms}")  # fmt: skip
+        bad = s["reproduction"]["not_reproducing"]
+        if bad:
+            print(f"{len(bad)} generation(s) whose champion did not reproduce alone: {_span(bad)} "
+                  "(history.csv: reproduces)")  # fmt: skip
         print(
             f"{s['generations_done']} generations in {duration(s['wall_s'])} (compile {duration(s['compile_s'])}, "
             f"{s['steps_per_s_mean']:.3g} steps/s); wrote {result.out_dir}"

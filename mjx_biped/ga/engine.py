@@ -6,6 +6,8 @@ episodes' Metrics) or None. `context` carries the evaluation's arrays (model, sc
 as traced arguments rather than baked-in constants. `run(state, context, k)` is k
 generations in one jitted `lax.scan`; the per-generation stats come back stacked.
 A non-finite fitness, or a genome with a non-finite gene, counts as -inf.
+With `host_hall_of_fame`, `tell` leaves the hall of fame to the caller (the biped run
+admits only champions whose score reproduces when re-simulated alone: `ga.reproduce`).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ class GenerationStats:
     mean: jnp.ndarray  # mean / std over the finite fitness values (NaN if none)
     std: jnp.ndarray
     invalid: jnp.ndarray  # int32: individuals with non-finite fitness
-    best_ever: jnp.ndarray  # the hall of fame's best fitness after this generation
+    best_ever: jnp.ndarray  # the hall of fame's best fitness after it (with host_hall_of_fame: as it came in)
     sigma_mean: jnp.ndarray  # mean self-adaptive step multiplier of the population
     champion: jnp.ndarray  # (G,) the generation's best genome
     terms_champion: dict  # {term: ()} the champion's terms
@@ -57,9 +59,15 @@ def _finite_mean_std(x: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
 
 
 class Engine:
-    """A GA over genomes in [lower, upper] with per-gene mutation scale `sigma` (G,)."""
+    """A GA over genomes in [lower, upper] with per-gene mutation scale `sigma` (G,).
 
-    def __init__(self, options: GAOptions, lower, upper, sigma, evaluate: EvaluateFn):
+    host_hall_of_fame: `tell` does not update the state's hall of fame; the caller does,
+    between chunks (it never feeds selection, so the population is the same either way).
+    """
+
+    def __init__(
+        self, options: GAOptions, lower, upper, sigma, evaluate: EvaluateFn, host_hall_of_fame: bool = False
+    ) -> None:
         lower, upper, sigma = (np.asarray(a, np.float32).reshape(-1) for a in (lower, upper, sigma))
         if not (lower.shape == upper.shape == sigma.shape):
             raise ShapeError(f"bounds and sigma: shapes differ: {lower.shape}, {upper.shape}, {sigma.shape}")
@@ -70,6 +78,7 @@ class Engine:
         self.options = options
         self.lower, self.upper, self.sigma = lower, upper, sigma
         self.evaluate = evaluate
+        self.host_hall_of_fame = host_hall_of_fame
         self.run = jax.jit(self._run, static_argnames="k")
         self._compiled: dict = {}
 
@@ -104,7 +113,7 @@ class Engine:
         f = jnp.where(ok, fitness, -jnp.inf).astype(jnp.float32)
         order = selection.ranking(f)
         champ = order[0]
-        hof = update_hall_of_fame(state.hall_of_fame, pop, f)
+        hof = state.hall_of_fame if self.host_hall_of_fame else update_hall_of_fame(state.hall_of_fame, pop, f)
 
         m = n - opts.elitism
         ia, ib = selection.select(k_a, f, m, opts), selection.select(k_b, f, m, opts)

@@ -1,10 +1,15 @@
 """`run_evolution`: an experiment's GA run, chunk by chunk, with history, checkpoints, sinks and files.
 
 Generations run `log.interval` at a time as one compiled `lax.scan`; after each chunk the
-host records the history, reports progress, hands every generation's champion to the sinks
-and, every `log.checkpoint_every` generations and at the end, writes a checkpoint and the
-run's files. Sinks get `start` once, `generation` per generation and `close` always (also
-on an error or Ctrl-C, after which a checkpoint of the last finished chunk is written).
+host re-simulates every generation's champion alone (`log.resim`, on the CPU: the program
+logs and `mjx-biped replay` run), checks that it reproduces the GA's score
+(`ga.reproduce`) and admits it to the hall of fame only if it does, records the history,
+reports progress, hands every champion with its re-simulation to the sinks and, every
+`log.checkpoint_every` generations and at the end, writes a checkpoint and the run's
+files. The reported result of a champion (champion.json, summary.json, `best_ever`) is its
+re-simulation; the GA's score stands beside it. Sinks get `start` once, `generation` per
+generation and `close` always (also on an error or Ctrl-C, after which a checkpoint of the
+last finished chunk is written).
 """
 
 from __future__ import annotations
@@ -33,8 +38,10 @@ from mjx_biped.ga.engine import Engine, GenerationStats
 from mjx_biped.ga.history import History
 from mjx_biped.ga.options import GAOptions
 from mjx_biped.ga.problem import biped_evaluate
+from mjx_biped.ga.reproduce import ABS_TOL, REL_TOL, Reproduction, check_chunk, tolerance
 from mjx_biped.ga.state import GAState
-from mjx_biped.progress import Progress
+from mjx_biped.log.resim import Resim, Resimulator
+from mjx_biped.progress import Progress, number
 from mjx_biped.runs import RunDir, jsonable
 
 
@@ -50,7 +57,7 @@ class RunResult:
 @functools.lru_cache(maxsize=8)
 def _engine(encoder: str, options_json: str, objective: Objective, ga: GAOptions) -> Engine:
     enc = genome_registry.get(encoder, **json.loads(options_json))
-    return Engine(ga, enc.lower, enc.upper, enc.sigma(), biped_evaluate(enc, objective))
+    return Engine(ga, enc.lower, enc.upper, enc.sigma(), biped_evaluate(enc, objective), host_hall_of_fame=True)
 
 
 def engine_for(exp: Experiment) -> Engine:
@@ -65,7 +72,8 @@ def controller_arrays(exp: Experiment, genome: np.ndarray):
 
 
 def champion_doc(exp: Experiment, history: History) -> dict:
-    """The best-ever champion as champion.json holds it (JSON values; non-finite floats as strings)."""
+    """The best-ever champion as champion.json holds it (JSON values; non-finite floats as strings):
+    the best champion that reproduces, its re-simulated fitness and terms, the GA's beside them."""
     i = history.best_index()
     row = history.row(i)
     ctrl = controller_arrays(exp, history.champions[i])
@@ -73,8 +81,11 @@ def champion_doc(exp: Experiment, history: History) -> dict:
         {
             "name": exp.name,
             "generation": i,
-            "fitness": row["fitness_best"],
-            "terms": {t: row[f"{t}_champion"] for t in history.terms()},
+            "fitness": row["fitness_resim"],
+            "ga_fitness": row["fitness_best"],
+            "reproduces": bool(row["reproduces"]),
+            "terms": {t: row[f"{t}_resim"] for t in history.terms()},
+            "ga_terms": {t: row[f"{t}_champion"] for t in history.terms()},
             "encoder": exp.encoder.name,
             "encoder_options": exp.encoder_options,
             "gene_names": list(exp.encoder.gene_names),
@@ -101,8 +112,10 @@ def _metadata(exp: Experiment, resumed_from: int | None, extra: dict | None) -> 
     return {**meta, **{k: str(v) for k, v in (extra or {}).items()}}
 
 
-def _records(exp: Experiment, stats: GenerationStats, rows: dict[str, np.ndarray]) -> list[ChampionRecord]:
-    """A ChampionRecord per generation of a chunk (host values)."""
+def _records(
+    stats: GenerationStats, rows: dict[str, np.ndarray], controllers: list, resims: list[Resim]
+) -> list[ChampionRecord]:
+    """A ChampionRecord per generation of a chunk (host values), with its re-simulation."""
     out = []
     for i in range(rows["generation"].shape[0]):
         aux: Metrics = stats.aux
@@ -110,15 +123,27 @@ def _records(exp: Experiment, stats: GenerationStats, rows: dict[str, np.ndarray
             ChampionRecord(
                 generation=int(rows["generation"][i]),
                 genome=np.asarray(stats.champion[i]),
-                controller=controller_arrays(exp, stats.champion[i]),
+                controller=controllers[i],
                 fitness=float(rows["fitness_best"][i]),
                 terms={k: float(v[i]) for k, v in stats.terms_champion.items()},
                 metrics={f.name: np.asarray(getattr(aux, f.name)[i]) for f in dataclasses.fields(aux)},
                 best_ever_fitness=float(rows["best_ever"][i]),
                 stats={k: v[i].item() for k, v in rows.items()},
+                resim=resims[i],
             )
         )
     return out
+
+
+def reproduce_chunk(
+    exp: Experiment, resim: Resimulator, stats: GenerationStats, state: GAState
+) -> tuple[list, list[Resim], Reproduction, GAState]:
+    """Re-simulate a chunk's champions alone and admit those that reproduce to the state's hall
+    of fame: (controllers, re-simulations, checks, state with the new hall of fame)."""
+    controllers = [controller_arrays(exp, g) for g in stats.champion]
+    resims = [resim(c) for c in controllers]
+    rep, hof = check_chunk(stats.best, stats.champion, resims, state.hall_of_fame)
+    return controllers, resims, rep, state.replace(hall_of_fame=hof)
 
 
 def run_evolution(
@@ -149,14 +174,21 @@ def run_evolution(
             )
         if last > exp.generations:
             raise ConfigError(f"--resume: the run is at generation {last}, past run.generations ({exp.generations})")
+        if last and "fitness_resim" not in arrays:
+            raise ConfigError(
+                f"--resume: the checkpoint in {run_dir.path} predates re-simulated champions (no fitness_resim "
+                "in its history); start the run again with --overwrite"
+            )
         history, wall_before, resumed_from = History.from_arrays(arrays), float(meta["wall_s"]), last
         done_note = " (already complete)" if last == exp.generations else ""
         progress.message(f"resuming {exp.name} at generation {last}{done_note}")
     run_dir.write_text("config.toml", exp.toml())
 
     n_steps = exp.population * exp.scenarios.force.shape[0] * exp.objective.episode.n_steps(exp.biped.timestep)
+    # every champion alone, on the CPU: what the champion logger writes and replay reproduces
+    resim = Resimulator(exp.spec(), model.mjcf(exp.biped), exp.log.record_every)
     t_start = time.perf_counter()
-    timing = {"compile_s": 0.0, "run_s": 0.0}
+    timing = {"compile_s": 0.0, "run_s": 0.0, "resim_s": 0.0}
     done = int(state.generation)
     last_saved = done if resume else -1
 
@@ -202,15 +234,20 @@ def run_evolution(
             new_state, stats = fn(state, context)
             stats = jax.device_get(stats)
             dt = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            controllers, resims, rep, new_state = reproduce_chunk(exp, resim, stats, new_state)
+            timing["resim_s"] += time.perf_counter() - t1
             state, done = new_state, done + n
             timing["run_s"] += dt
             now = wall()
-            rows = history.extend(stats, n * n_steps / dt, now - dt + dt * np.arange(1, n + 1) / n)
-            per_gen = timing["run_s"] / max(done - (resumed_from or 0), 1)
-            for i, rec in enumerate(_records(exp, stats, rows) if sinks else [None] * n):
+            rows = history.extend(stats, n * n_steps / dt, now - dt + dt * np.arange(1, n + 1) / n, rep)
+            per_gen = (timing["run_s"] + timing["resim_s"]) / max(done - (resumed_from or 0), 1)
+            for i, rec in enumerate(_records(stats, rows, controllers, resims)):
                 g = int(rows["generation"][i])
                 best, mean, ever = (float(rows[c][i]) for c in ("fitness_best", "fitness_mean", "best_ever"))
                 progress.generation(g, best, mean, ever, n * n_steps / dt, per_gen * (exp.generations - g - 1))
+                if not rep.reproduces[i]:
+                    progress.message(_not_reproduced(g, best, float(rep.fitness[i])))
                 for sink in started:
                     sink.generation(rec)
             if done == exp.generations or (exp.log.checkpoint_every and done % exp.log.checkpoint_every == 0):
@@ -237,6 +274,13 @@ def run_evolution(
     return RunResult(run_dir.path, state, history, champion_doc(exp, history), summary)
 
 
+def _not_reproduced(g: int, ga: float, resim: float) -> str:
+    return (
+        f"  gen {g + 1}: the champion does not reproduce alone: GA {number(ga)}, re-simulated {number(resim)} "
+        f"(tolerance {tolerance(ga):.3g}); reported by its re-simulation, kept out of the hall of fame"
+    )
+
+
 def write_outputs(
     exp: Experiment, run_dir: RunDir, history: History, timing: dict, status: str, done: int, wall_s: float, resumed
 ) -> dict:
@@ -255,10 +299,19 @@ def write_outputs(
         "genes": exp.encoder.size,
         "seed": exp.seed,
         "best_fitness": champ["fitness"],
+        "best_ga_fitness": champ["ga_fitness"],
+        "best_reproduces": champ["reproduces"],
         "best_generation": champ["generation"],
         "best_terms": champ["terms"],
+        "reproduction": {
+            "rel_tol": REL_TOL,
+            "abs_tol": ABS_TOL,
+            "device": "cpu",
+            "not_reproducing": [int(g) for g in np.flatnonzero(history.columns["reproduces"] == 0)],
+        },
         "wall_s": wall_s,
         "compile_s": timing["compile_s"],
+        "resim_s": timing.get("resim_s", 0.0),
         "steps_per_s_mean": float(np.mean(sps)) if sps.size else float("nan"),
         "resumed_from": resumed,
         "device": str(jax.devices()[0]),

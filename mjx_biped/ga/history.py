@@ -10,12 +10,16 @@ from __future__ import annotations
 import numpy as np
 
 from mjx_biped.ga.engine import GenerationStats
+from mjx_biped.ga.reproduce import Reproduction
 
 TIMING = ("steps_per_s", "wall_s")
 
 
-def stats_columns(stats: GenerationStats) -> dict[str, np.ndarray]:
-    """The deterministic columns of k stacked generations (host numpy, each (k,))."""
+def stats_columns(stats: GenerationStats, reproduction: Reproduction | None = None) -> dict[str, np.ndarray]:
+    """The deterministic columns of k stacked generations (host numpy, each (k,)).
+
+    With the champions' `reproduction`: `fitness_resim`, `reproduces` (0/1) and every
+    `<term>_resim`, and `best_ever` is the host hall of fame's (re-simulated, reproducing)."""
     cols = {
         "generation": np.asarray(stats.generation, np.int64),
         "fitness_best": np.asarray(stats.best, np.float64),
@@ -23,10 +27,16 @@ def stats_columns(stats: GenerationStats) -> dict[str, np.ndarray]:
         "fitness_std": np.asarray(stats.std, np.float64),
         "invalid": np.asarray(stats.invalid, np.int64),
         "best_ever": np.asarray(stats.best_ever, np.float64),
-        "sigma_mean": np.asarray(stats.sigma_mean, np.float64),
     }
+    if reproduction is not None:
+        cols["best_ever"] = np.asarray(reproduction.best_ever, np.float64)
+        cols["fitness_resim"] = np.asarray(reproduction.fitness, np.float64)
+        cols["reproduces"] = np.asarray(reproduction.reproduces, np.int64)
+    cols["sigma_mean"] = np.asarray(stats.sigma_mean, np.float64)
     for name in stats.terms_champion:
         cols[f"{name}_champion"] = np.asarray(stats.terms_champion[name], np.float64)
+        if reproduction is not None:
+            cols[f"{name}_resim"] = np.asarray(reproduction.terms[name], np.float64)
         cols[f"{name}_mean"] = np.asarray(stats.terms_mean[name], np.float64)
         cols[f"{name}_std"] = np.asarray(stats.terms_std[name], np.float64)
     return cols
@@ -42,13 +52,17 @@ class History:
     def __len__(self) -> int:
         return 0 if self.champions is None else self.champions.shape[0]
 
-    def extend(self, stats: GenerationStats, steps_per_s: float, wall_s: np.ndarray) -> dict[str, np.ndarray]:
-        """Append k generations; returns their columns."""
-        cols = stats_columns(stats)
+    def extend(
+        self, stats: GenerationStats, steps_per_s: float, wall_s: np.ndarray, reproduction: Reproduction | None = None
+    ) -> dict[str, np.ndarray]:
+        """Append k generations (and their champions' reproduction checks); returns their columns."""
+        cols = stats_columns(stats, reproduction)
         k = cols["generation"].shape[0]
         cols["steps_per_s"] = np.full(k, steps_per_s, np.float64)
         cols["wall_s"] = np.asarray(wall_s, np.float64)
         champions = np.asarray(stats.champion)
+        if self.champions is not None and set(cols) != set(self.columns):
+            raise ValueError(f"history columns differ: {sorted(set(cols) ^ set(self.columns))}")
         if self.champions is None:
             self.columns, self.champions = cols, champions
         else:
@@ -67,11 +81,18 @@ class History:
         return cls(arrays, champions)
 
     def best_index(self) -> int:
-        """The generation whose champion is the best ever (the first of equals)."""
+        """The generation whose champion is the best ever (the first of equals): by re-simulated
+        fitness among the champions that reproduce, where checked and any does; else by GA score."""
         f = self.columns["fitness_best"]
-        return int(np.argmax(np.where(np.isnan(f), -np.inf, f)))
+        among = np.arange(len(f))
+        if "reproduces" in self.columns and np.any(self.columns["reproduces"]):
+            among = np.flatnonzero(self.columns["reproduces"])
+            f = self.columns["fitness_resim"]
+        f = f[among]
+        return int(among[np.argmax(np.where(np.isnan(f), -np.inf, f))])
 
     def terms(self) -> list[str]:
+        """The fitness terms (from the `<term>_champion` columns)."""
         return [c[: -len("_champion")] for c in self.columns if c.endswith("_champion")]
 
     def row(self, i: int) -> dict[str, float]:

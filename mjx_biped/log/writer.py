@@ -6,12 +6,15 @@ return, each generation ending with a `/generation_end` marker that counts its m
 A run killed at any moment leaves a file whose complete generations `reader.read_log`
 recovers; `close` adds MCAP's summary and footer.
 
-Each champion is re-simulated with `evaluate.champion_episodes` from the controller and
-spec exactly as they are stored in the file (decoded from their JSON), on the CPU, from
-the attached MJCF: what replay does, so replay reproduces it bit for bit on a CPU. A
-champion whose controller is bit-identical to the last re-simulated one (elitism) is not
-simulated again: its summary repeats that one's and names the generation holding its
-frames and trajectory (`trajectory_generation`).
+Each champion is re-simulated alone (`resim.Resimulator`: `evaluate.champion_episodes`
+from the controller and spec exactly as they are stored in the file, on the CPU, from the
+attached MJCF): what replay does, so replay reproduces it bit for bit on a CPU. A record
+that carries the run's own re-simulation by the same program (`ChampionRecord.resim`) is
+written as it is, not simulated again. A champion whose controller is bit-identical to
+the last re-simulated one (elitism) is not simulated again either: its summary repeats
+that one's and names the generation holding its frames and trajectory
+(`trajectory_generation`). Every summary says whether the re-simulation reproduces the
+GA's score (`ga.reproduce`).
 """
 
 from __future__ import annotations
@@ -24,24 +27,17 @@ import os
 import platform
 from pathlib import Path
 
-import jax
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from mjx_biped import evaluate, model
+from mjx_biped import model
 from mjx_biped.champion import ChampionRecord, GenerationSink, RunSpec
 from mjx_biped.errors import LogError
+from mjx_biped.ga.reproduce import reproduces
 from mjx_biped.log import frames, layout
 from mjx_biped.log.reader import RunLog, read_log
-from mjx_biped.log.spec_io import (
-    controller_from_dict,
-    controller_to_dict,
-    dumps,
-    jsonable,
-    loads,
-    spec_from_dict,
-    spec_to_dict,
-)
+from mjx_biped.log.resim import Resim, Resimulator, controller_json
+from mjx_biped.log.spec_io import dumps, jsonable, loads, number, spec_to_dict
 
 _VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "mcap", "mjx-biped")
 
@@ -110,17 +106,12 @@ class ChampionLogger(GenerationSink):
         if not self.path.parent.is_dir():
             raise LogError(f"{self.path}: directory {str(self.path.parent)!r} does not exist")
         spec_json = dumps(spec_to_dict(spec))
-        # simulate what the file holds: the spec as decoded from its own JSON
-        self._spec = spec_from_dict(loads(spec_json, layout.SPEC))
-        try:
-            self._device = jax.devices(self.device_kind)[0]
-        except RuntimeError:
-            raise LogError(f"log.device: no {self.device_kind!r} device here") from None
-        with jax.default_device(self._device):
-            self._biped = model.load(self._spec.biped, xml=mjcf)
-        self._native = model.native_model(self._spec.biped, xml=mjcf)
-        dt = self._spec.biped.timestep
+        dt = spec.biped.timestep
         self._record_every = max(1, round(self.record_dt / dt))
+        # simulate what the file holds: the spec as decoded from its own JSON, the attached MJCF
+        self._resim = Resimulator(spec, mjcf, self._record_every, self.device_kind)
+        self._spec, self._device = self._resim.spec, self._resim.device
+        self._native = model.native_model(self._spec.biped, xml=mjcf)
         self._duration = self._spec.objective.episode.duration
         self._span = layout.span_ns(self._duration)
         n_scen = int(self._spec.scenarios.force.shape[0])
@@ -179,12 +170,18 @@ class ChampionLogger(GenerationSink):
         self._carry_over(g)
         if self._last_generation is not None and g <= self._last_generation:
             raise LogError(f"generation {g} after generation {self._last_generation}: generations must increase")
+        key = json.dumps(controller_json(record.controller))
+        unchanged = self._last is not None and self._last[0] == key and g > self._last[1]["generation"]
+        resim = None if unchanged else self._resimulated(record)
+        resim_fitness = number(self._last[1]["fitness"], "summary.fitness") if unchanged else resim.fitness
+        ok = reproduces(record.fitness, resim_fitness)
         champion = {
             "generation": g,
             "genome": np.asarray(record.genome),
             "gene_names": list(self._spec.gene_names),
-            "controller": controller_to_dict(record.controller),
+            "controller": controller_json(record.controller),
             "fitness": float(record.fitness),
+            "reproduces": ok,
             "terms": {k: float(v) for k, v in record.terms.items()},
             "best_ever_fitness": float(record.best_ever_fitness),
             "stats": {k: float(v) for k, v in record.stats.items()},
@@ -194,49 +191,50 @@ class ChampionLogger(GenerationSink):
         base, end = g * self._span, g * self._span + round(self._duration * 1e9)
         self._count = 0
         self._put(layout.CHAMPION, base, champion)
-        key = json.dumps(champion["controller"])
-        if self._last is not None and self._last[0] == key and g > self._last[1]["generation"]:
+        if unchanged:
             # the same controller re-simulates bit-identically: point at its episodes, skip the work
-            resim = {**self._last[1], "generation": g, "ga_fitness": champion["fitness"]}
+            summary = {**self._last[1], "generation": g, "ga_fitness": champion["fitness"], "reproduces": ok}
         else:
-            resim = self._resimulate(g, base, end, champion)
-            self._last = (key, resim)
+            summary = self._write_episodes(g, base, end, champion, resim)
+            self._last = (key, summary)
         fitness = {
             "generation": g,
             "fitness": champion["fitness"],
-            "resim_fitness": resim["fitness"],
+            "resim_fitness": summary["fitness"],
+            "reproduces": ok,
             "best_ever_fitness": champion["best_ever_fitness"],
             "stats": champion["stats"],
         }
         self._put(layout.FITNESS, end, fitness)
-        self._put(layout.SUMMARY, end, resim)
+        self._put(layout.SUMMARY, end, summary)
         self._put(layout.GENERATION_END, end, {"generation": g, "messages": self._count})
         self._durable()
         self._last_generation = g
 
-    def _resimulate(self, g: int, base: int, end: int, champion: dict) -> dict:
-        """Re-simulate the champion as stored; log its frames and trajectory; return its summary."""
-        with jax.default_device(self._device):
-            ctrl = controller_from_dict(champion["controller"])
-            out = evaluate.champion_episodes(
-                self._biped, ctrl, self._spec.scenarios, self._spec.objective, self._record_every
-            )
-            fit, terms, metrics, traj = jax.device_get(out)
-        for topic, ns, msg in self._drawer.messages(g, base, traj, self._lanes):
+    def _resimulated(self, record: ChampionRecord) -> Resim:
+        """The record's own re-simulation if this log's program made it, else a fresh one."""
+        if record.resim is not None and record.resim.program == self._resim.program:
+            return record.resim
+        return self._resim(record.controller)
+
+    def _write_episodes(self, g: int, base: int, end: int, champion: dict, r: Resim) -> dict:
+        """Log the re-simulated champion's frames and trajectory; return its summary."""
+        for topic, ns, msg in self._drawer.messages(g, base, r.trajectory, self._lanes):
             self._put(topic, ns, msg)
-        for msg in frames.trajectory_messages(g, traj, self._record_every):
+        for msg in frames.trajectory_messages(g, r.trajectory, self._record_every):
             self._put(layout.TRAJECTORY, end, msg)
         return {
             "generation": g,
-            "fitness": jsonable(float(fit)),
-            "terms": jsonable({k: float(v) for k, v in terms.items()}),
+            "fitness": jsonable(r.fitness),
+            "terms": jsonable(r.terms),
             "ga_fitness": champion["fitness"],
+            "reproduces": champion["reproduces"],
             "record_every": self._record_every,
-            "frames": int(np.asarray(traj.time).shape[1]),
+            "frames": int(np.asarray(r.trajectory.time).shape[1]),
             "trajectory_generation": g,
             "backend": self._device.platform,
             "device": self._device.device_kind,
-            "metrics": frames.metrics_dict(metrics),
+            "metrics": frames.metrics_dict(r.metrics),
         }
 
     def close(self) -> None:
