@@ -25,12 +25,13 @@ from mcap.writer import Writer
 
 from fitness.base import get as get_fitness
 from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, evaluate, model
+from mjx_biped import disturbance, evaluate, model, replay
 from mjx_biped.champion import ChampionRecord, RunSpec
 from mjx_biped.cli.main import main
 from mjx_biped.episode import EpisodeConfig
 from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.log import ChampionLogger, layout, read_log, schema_check, spec_io
+from mjx_biped.log.resim import Resimulator
 from mjx_biped.log.writer import code_digest
 
 RECORD_DT = 0.01
@@ -179,12 +180,42 @@ def test_log_holds_the_run_and_every_generation():
     assert g1.summary["frames"] == round(1.5 / RECORD_DT) + 1
     # the GA's number and the logged re-simulation agree here (same program on CPU)
     assert g1.fitness["fitness"] == g1.fitness["resim_fitness"] == g1.summary["fitness"]
+    assert g1.summary["reproduces"] is g1.fitness["reproduces"] is g1.champion["reproduces"] is True
     # generation 2 repeats generation 1's controller: its episodes are generation 1's
     assert log.get(2).summary["trajectory_generation"] == 1 and log.get(0).summary["trajectory_generation"] == 0
     assert log.get(2).summary["fitness"] == g1.summary["fitness"]
     traj = log.trajectories(2)
     assert len(traj) == 2 and traj[0]["qpos"].shape == (g1.summary["frames"], 7)
     assert np.abs(traj[0]["qpos"][-1]).max() > 1e-3  # the push moved it
+
+
+def test_log_says_whether_the_champion_reproduces_and_writes_the_runs_resimulation(tmp_path):
+    spec, biped = make_spec(), model.load(make_spec().biped)
+    lg = ChampionLogger(tmp_path / layout.LOG_NAME, record_dt=RECORD_DT)
+    lg.start(spec, model.mjcf(spec.biped), "", {})
+    rec = make_record(0, spec, biped)
+    lg.generation(dataclasses.replace(rec, fitness=rec.fitness + 0.5))  # a GA score the champion alone misses
+    ours = Resimulator(spec, model.mjcf(spec.biped), round(RECORD_DT / spec.biped.timestep))
+    mine = ours(rec.controller)
+    assert mine.program == lg._resim.program
+    # a record that carries this program's re-simulation is written as it is (here: marked by a changed fitness)
+    rec1 = make_record(1, spec, biped)
+    lg.generation(dataclasses.replace(rec1, resim=dataclasses.replace(ours(rec1.controller), fitness=-0.25)))
+    other = dataclasses.replace(ours(rec.controller), fitness=-0.5, program="another program")
+    lg.generation(dataclasses.replace(make_record(3, spec, biped), generation=2, resim=other))  # re-simulated
+    lg.close()
+    log = read_log(tmp_path / layout.LOG_NAME)
+    g0, g1, g2 = (log.get(g) for g in range(3))
+    assert g0.summary["reproduces"] is g0.fitness["reproduces"] is g0.champion["reproduces"] is False
+    assert g0.summary["fitness"] == mine.fitness == rec.fitness and g0.summary["ga_fitness"] == rec.fitness + 0.5
+    assert g1.summary["fitness"] == -0.25 and g1.summary["reproduces"] is False
+    assert g2.summary["fitness"] == mine.fitness and g2.summary["reproduces"] is True
+    assert any("does not reproduce" in line for line in replay_lines(log, 0))
+    assert not any("does not reproduce" in line for line in replay_lines(log, 2))
+
+
+def replay_lines(log, g):
+    return replay.summary_lines(log, replay.replay(log, g))
 
 
 def test_every_message_matches_its_schema():
