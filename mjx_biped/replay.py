@@ -3,7 +3,8 @@
 The model comes from the attached MJCF, the episode, fitness and scenarios from the
 attached RunSpec, the controller from the generation's `/champion` message. On MJX on
 the backend that wrote the log (the logger re-simulates on CPU) fitness, every term and
-metric, and every trajectory frame must be bit-identical; on another backend, or on
+metric, the gait metrics derived from them (`gait.gait_metrics`, recomputed and compared
+with the logged `/summary` gait), and every trajectory frame must be bit-identical; on another backend, or on
 native MuJoCo (float64, `native.rollout`), the trajectory must agree within
 `NATIVE_TOLERANCE` (measured: 3.6e-5 m/rad qpos, 2.1e-3 qvel for PD standing under the
 seed's push over 3 s; see results/replay.md).
@@ -24,7 +25,7 @@ from mjx_biped.controllers import Controller
 from mjx_biped.episode import broadcast
 from mjx_biped.errors import BipedError, LogError
 from mjx_biped.ga.reproduce import reproduces, tolerance
-from mjx_biped.log.frames import TRAJECTORY_FIELDS
+from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
 from mjx_biped.log.writer import code_digest, package_versions
@@ -49,7 +50,7 @@ class ReplayResult:
     logged: dict  # the generation's /summary
     fitness: float | None  # replayed (None on native: the metrics are MJX's)
     terms: dict[str, float]
-    scenarios: list[dict]  # per scenario: alive, fall_time, steps, touchdowns
+    scenarios: list[dict]  # per scenario: alive, fall_time, steps, touchdowns, gait (MJX: {name: value})
     trajectories: list[dict[str, np.ndarray]]  # replayed, per scenario
     checks: list[Check]
 
@@ -83,12 +84,14 @@ def _equal(a: float, b: float) -> bool:
     return a == b or (math.isnan(a) and math.isnan(b))
 
 
-def _scenarios(alive, fall_time, steps=None, touchdowns=None) -> list[dict]:
+def _scenarios(alive, fall_time, steps=None, touchdowns=None, gait: dict | None = None) -> list[dict]:
     out = []
     for e in range(len(alive)):
         s = {"alive": bool(alive[e]), "fall_time": float(fall_time[e])}
         if steps is not None:
             s.update(steps=int(steps[e]), touchdowns=[int(v) for v in touchdowns[e]])
+        if gait is not None:
+            s["gait"] = {k: v[e] for k, v in gait.items()}
         out.append(s)
     return out
 
@@ -104,6 +107,7 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
     with jax.default_device(device):
         out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, s["record_every"])
         fit, terms, m, traj = jax.device_get(out)
+        gait = gait_dict(m, spec.objective.episode.duration)
     trajs = [{k: np.asarray(getattr(traj, k))[e] for k in TRAJECTORY_FIELDS} for e in range(len(logged_traj))]
     checks = []
     logged_fit = number(s["fitness"], "summary.fitness")
@@ -119,13 +123,23 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
         bad = sorted(set(fields) ^ set(logged_m))
         bad += [k for k in fields if k in logged_m and not _same(getattr(m, k), _metric(logged_m[k], getattr(m, k)))]
         checks.append(Check("metrics", not bad, f"differ: {bad}" if bad else "equal"))
+        checks.append(_gait_check(gait, s.get("gait")))
         bad = [f"s{e}.{k}" for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)) for k in TRAJECTORY_FIELDS
                if not _same(a[k], b[k])]  # fmt: skip
         checks.append(Check("trajectory", not bad, f"differ: {bad[:6]}" if bad else "bit-identical"))
     else:
         checks += _close(trajs, logged_traj, np.asarray(m.alive), np.asarray(m.fall_time), log, g)
-    scen = _scenarios(np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps), np.asarray(m.touchdowns))
+    scen = _scenarios(np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps), np.asarray(m.touchdowns), gait)
     return exact, float(fit), {k: float(v) for k, v in terms.items()}, scen, trajs, checks
+
+
+def _gait_check(gait: dict[str, list[float]], logged) -> Check:
+    """The replayed gait metrics against the logged ones, bit for bit (float32 values in JSON)."""
+    if logged is None:
+        return Check("gait", False, "the log has no gait metrics (written before them)")
+    bad = sorted(set(gait) ^ set(logged))
+    bad += [k for k, v in gait.items() if k in logged and not _same(np.float32(v), np.asarray(logged[k], np.float32))]
+    return Check("gait", not bad, f"differ: {bad}" if bad else "equal")
 
 
 def _metric(value, like) -> np.ndarray:
@@ -217,6 +231,15 @@ def version_notes(log: RunLog) -> list[str]:
     return notes
 
 
+def gait_line(g: dict[str, float]) -> str:
+    """One scenario's gait metrics (`gait.gait_metrics`) as a summary line."""
+    t = lambda kind: "/".join(f"{g[f'torque_{kind}_{j}']:.4g}" for j in ("ankle", "knee", "hip"))  # noqa: E731
+    return (f"    gait: {g['steps']:.0f} steps, distance {g['distance']:.4g} m, speed {g['speed']:.4g} m/s, "
+            f"step length {g['step_length']:.4g} m, step period {g['step_period']:.4g} s, time to fall "
+            f"{g['time_to_fall']:.4g} s, cost of transport {g['cost_of_transport']:.4g}, torque peak "
+            f"ankle/knee/hip {t('peak')} N m, rms {t('rms')} N m")  # fmt: skip
+
+
 def logged_reproduces(summary: dict) -> bool:
     """Whether a generation's re-simulation reproduced the GA's score (as logged, or as
     `ga.reproduce` judges the logged numbers in a log written before the check)."""
@@ -247,6 +270,8 @@ def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
         fell = "stands to the end" if sc["alive"] else f"falls at {sc['fall_time']:.3f} s"
         extra = f", {sc['steps']} steps, touchdowns L/R {sc['touchdowns']}" if "steps" in sc else ""
         lines.append(f"  scenario {e}: {fell}{extra}")
+        if "gait" in sc:
+            lines.append(gait_line(sc["gait"]))
     kind = "bit-identical" if r.exact else "within tolerance"
     for c in r.checks:
         lines.append(f"  check {c.name} ({kind}): {'ok' if c.ok else 'FAILED'}: {c.detail}")

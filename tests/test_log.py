@@ -25,12 +25,12 @@ from mcap.writer import Writer
 
 from fitness.base import get as get_fitness
 from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, evaluate, model, replay
+from mjx_biped import disturbance, evaluate, gait, model, replay
 from mjx_biped.champion import ChampionRecord, RunSpec
 from mjx_biped.cli.main import main
 from mjx_biped.episode import EpisodeConfig
 from mjx_biped.errors import ConfigError, LogError
-from mjx_biped.log import ChampionLogger, layout, read_log, schema_check, spec_io
+from mjx_biped.log import ChampionLogger, frames, layout, read_log, schema_check, spec_io
 from mjx_biped.log.resim import Resimulator
 from mjx_biped.log.writer import code_digest
 
@@ -177,6 +177,15 @@ def test_log_holds_the_run_and_every_generation():
     }
     assert g1.champion["genome"] == GAINS[1][0] + GAINS[1][1]
     assert set(g1.summary["metrics"]) == set(evaluate.Metrics.__dataclass_fields__)
+    # the gait metrics of the re-simulated (summary) and the GA's (champion) episodes, per scenario
+    rec = make_record(1, spec, model.load(spec.biped))
+    m = evaluate.Metrics(**rec.metrics)
+    assert g1.summary["gait"] == g1.champion["gait"] == frames.gait_dict(m, 1.5)
+    got = g1.summary["gait"]
+    assert list(got) == list(gait.UNITS) and all(len(v) == 2 for v in got.values())
+    assert got["time_to_fall"] == [1.5, 1.5] and got["steps"] == [0.0, 0.0]  # it stands, it does not walk
+    assert got["torque_peak_ankle"] == [float(x) for x in np.maximum(m.torque_peak[:, 0], m.torque_peak[:, 3])]
+    assert got["distance"] == [float(x) for x in m.com[:, 0] - m.com0[:, 0]] and got["torque_rms_hip"][0] > 0
     assert g1.summary["frames"] == round(1.5 / RECORD_DT) + 1
     # the GA's number and the logged re-simulation agree here (same program on CPU)
     assert g1.fitness["fitness"] == g1.fitness["resim_fitness"] == g1.summary["fitness"]

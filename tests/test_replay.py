@@ -22,7 +22,7 @@ def test_mjx_replay_is_bit_identical(log):
     for g in (None, 0):
         r = replay.replay(log, g, "mjx")
         assert r.exact and r.ok, r.checks
-        assert [c.name for c in r.checks] == ["fitness", "terms", "metrics", "trajectory"]
+        assert [c.name for c in r.checks] == ["fitness", "terms", "metrics", "gait", "trajectory"]
         assert r.fitness == log.get(r.generation).summary["fitness"]
     assert r.generation == 0 and replay.replay(log).generation == 2  # default: the last complete one
 
@@ -34,6 +34,12 @@ def test_replay_check_fails_when_the_log_disagrees(log):
     tampered = dataclasses.replace(log, generations={**log.generations, 1: wrong_fit})
     r = replay.replay(tampered, 1)
     assert not r.ok and [c.name for c in r.checks if not c.ok] == ["fitness"]
+    # the gait metrics are checked too: one logged value off by one float32 ulp
+    gait = {**g.summary["gait"]}
+    gait["speed"] = [float(np.nextafter(np.float32(gait["speed"][0]), np.float32(1))), *gait["speed"][1:]]
+    wrong_gait = dataclasses.replace(g, summary={**g.summary, "gait": gait})
+    r = replay.replay(dataclasses.replace(log, generations={**log.generations, 1: wrong_gait}), 1)
+    assert [c.name for c in r.checks if not c.ok] == ["gait"] and "speed" in r.checks[3].detail
     kp, kd = GAINS[1]
     other = spec_io.jsonable(spec_io.controller_to_dict(ctl.pd(kp, [kd[0] + 1.0] + kd[1:])))
     wrong_ctrl = dataclasses.replace(g, champion={**g.champion, "controller": other})
@@ -62,6 +68,9 @@ def test_replay_cli(log, capsys, tmp_path):
     assert main(["replay", str(shared_log().parent)]) == 0
     out = capsys.readouterr().out
     assert "generation 2" in out and "check trajectory (bit-identical): ok" in out and "scenario 1:" in out
+    assert "check gait (bit-identical): ok: equal" in out
+    gait = [line for line in out.splitlines() if line.startswith("    gait: ")]
+    assert len(gait) == 2 and "0 steps, distance" in gait[0] and "torque peak ankle/knee/hip" in gait[0]
     assert main(["replay", str(shared_log()), "--backend", "native", "--generation", "0"]) == 0
     assert "check qpos (within tolerance): ok" in capsys.readouterr().out
     assert main(["replay", str(shared_log()), "--generation", "9"]) == 2

@@ -3,7 +3,9 @@
 Per recorded frame (for the drawn scenarios): `/tf` (foxglove.FrameTransforms), `/scene`
 (foxglove.SceneUpdate) and `/s{e}/joints` (angles, rates, torques, contacts, COM; rounded,
 for plots). Per scenario, once: `/trajectory`, every `Trajectory` field as raw
-little-endian bytes (base64), which is what replay compares bit for bit.
+little-endian bytes (base64), which is what replay compares bit for bit. `gait_dict`: the
+gait metrics (`gait.gait_metrics`) of the champion's episodes, for `/champion` and
+`/summary`.
 """
 
 from __future__ import annotations
@@ -12,9 +14,11 @@ import base64
 import math
 from collections.abc import Iterator
 
+import jax
 import mujoco
 import numpy as np
 
+from mjx_biped import gait
 from mjx_biped.champion import RunSpec
 from mjx_biped.coords import SEED_NAMES
 from mjx_biped.episode import Metrics, Trajectory
@@ -73,6 +77,23 @@ def decode_trajectory(msg: dict, where: str) -> dict[str, np.ndarray]:
 def metrics_dict(m: Metrics) -> dict:
     """Every Metrics field of (E,)-batched metrics as JSON lists (float32 values exact)."""
     return jsonable({k: np.asarray(getattr(m, k)) for k in Metrics.__dataclass_fields__})
+
+
+_gait_metrics = jax.jit(gait.gait_metrics, static_argnums=1)
+
+
+def gait_dict(m: Metrics, duration: float) -> dict[str, list[float]]:
+    """The gait metrics of (E,)-batched metrics: {name: [one plain number per scenario]} (float32
+    values, exact in JSON). Computed by one jitted program on the current default device, so the
+    logger and replay, on the same backend, get the same bits."""
+    g = jax.device_get(_gait_metrics(m, float(duration)))
+    out = {}
+    for k in gait.UNITS:
+        v = np.asarray(g[k], np.float32).reshape(-1)
+        if not np.all(np.isfinite(v)):
+            raise LogError(f"gait metrics: {k} is not finite ({v.tolist()}); gait_metrics promises finite values")
+        out[k] = [float(x) for x in v]
+    return out
 
 
 class FrameDrawer:

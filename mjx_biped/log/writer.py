@@ -14,7 +14,8 @@ written as it is, not simulated again. A champion whose controller is bit-identi
 the last re-simulated one (elitism) is not simulated again either: its summary repeats
 that one's and names the generation holding its frames and trajectory
 (`trajectory_generation`). Every summary says whether the re-simulation reproduces the
-GA's score (`ga.reproduce`).
+GA's score (`ga.reproduce`). `/champion` and `/summary` carry the gait metrics of the GA's
+and of the re-simulated episodes (`frames.gait_dict`).
 """
 
 from __future__ import annotations
@@ -27,11 +28,13 @@ import os
 import platform
 from pathlib import Path
 
+import jax
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from mjx_biped import model
 from mjx_biped.champion import ChampionRecord, GenerationSink, RunSpec
+from mjx_biped.episode import Metrics
 from mjx_biped.errors import LogError
 from mjx_biped.ga.reproduce import reproduces
 from mjx_biped.log import frames, layout
@@ -186,6 +189,7 @@ class ChampionLogger(GenerationSink):
             "best_ever_fitness": float(record.best_ever_fitness),
             "stats": {k: float(v) for k, v in record.stats.items()},
             "metrics": {k: np.asarray(v) for k, v in record.metrics.items()},
+            "gait": self._gait(Metrics(**record.metrics)),
         }
         champion = jsonable(champion)
         base, end = g * self._span, g * self._span + round(self._duration * 1e9)
@@ -235,7 +239,12 @@ class ChampionLogger(GenerationSink):
             "backend": self._device.platform,
             "device": self._device.device_kind,
             "metrics": frames.metrics_dict(r.metrics),
+            "gait": self._gait(r.metrics),
         }
+
+    def _gait(self, m: Metrics) -> dict:
+        with jax.default_device(self._device):  # where replay computes them: the same bits
+            return frames.gait_dict(m, self._duration)
 
     def close(self) -> None:
         if self._writer is None:
