@@ -111,7 +111,8 @@ class RunDir:
         self.write_text("history.csv", "\n".join(lines) + "\n")
 
     def write_plot(self, history: History, title: str) -> str | None:
-        """fitness.png (best, mean +- std, best ever per generation); returns a note if it could not."""
+        """fitness.png (best, mean +- std, the champion alone, best ever per generation); returns a note
+        if it could not."""
         try:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
             from matplotlib.figure import Figure
@@ -129,8 +130,13 @@ class RunDir:
         pop.plot(g, finite(c["fitness_best"]), label="best")
         pop.set(ylabel="fitness", title=title)
         # the best on its own scale: its gains are often small next to the population's spread
-        top.plot(g, finite(c["fitness_best"]), "o-", ms=3, color="C1", label="best of the generation")
-        top.plot(g, finite(c["best_ever"]), "--", color="C2", label="best ever")
+        top.plot(g, finite(c["fitness_best"]), "o-", ms=3, color="C1", label="best of the generation (GA)")
+        if "fitness_resim" in c:  # the champion alone; red where that does not reproduce the GA's score
+            top.plot(g, finite(c["fitness_resim"]), "x", color="C0", label="champion alone")
+            bad = c["reproduces"] == 0
+            if bad.any():
+                top.plot(g[bad], finite(c["fitness_resim"][bad]), "x", ms=8, color="red", label="does not reproduce")
+        top.plot(g, finite(c["best_ever"]), "--", color="C2", label="best ever (reproducing, alone)")
         top.set(xlabel="generation", ylabel="best fitness")
         for ax in (pop, top):
             ax.grid(alpha=0.3)
