@@ -8,8 +8,13 @@ with (all angles in radians, positive = rotation about +y, i.e. tipping forward)
     knee  = calf angle relative to the thigh
     hip   = thigh angle relative to the torso
 The seed torque vector u has the same order [ankle_l, knee_l, hip_l, ankle_r, knee_r, hip_r].
-Knee and hip torques drive the hinge motors; an ankle torque acts on the calf about +y
-with its reaction in the ground, only while that foot is on the ground, clipped to the limit.
+Knee and hip torques drive the hinge motors, clipped to +-motor_limit; an ankle torque acts
+on the calf about +y with its reaction in the ground, only while that foot is on the ground,
+clipped to the ankle limit (fixed, proportional to that foot's normal force, or none).
+
+Foot loads come from the contact solver: the normal force of each foot's contact in the
+latest constraint solution held by the data (after `mjx.step`, the force that acted in the
+step just taken; after `mjx.forward`, the one it computed).
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 from mujoco import mjx
 
-from mjx_biped.model import Biped
+from mjx_biped.model import CONDIM, Biped
 
 SEED_NAMES = ("ankle_l", "knee_l", "hip_l", "ankle_r", "knee_r", "hip_r")
 STATE_NAMES = SEED_NAMES + tuple(f"d{n}" for n in SEED_NAMES)
@@ -56,33 +61,74 @@ def foot_heights(biped: Biped, data: mjx.Data) -> jnp.ndarray:
     return ankles - biped.config.foot_radius
 
 
+def foot_forces(biped: Biped, data: mjx.Data) -> jnp.ndarray:
+    """Normal force (N) of each foot's floor contact, [left, right], from data's efc_force.
+
+    Pyramidal cone: the normal force is the sum of the 2 (condim - 1) pyramid edge forces
+    (as `mujoco.mj_contactForce`); elliptic: the contact's first row."""
+    impl = getattr(data, "_impl", data)
+    con = impl.contact
+    rows = 1 if biped.config.cone == "elliptic" else 2 * (CONDIM - 1)
+    per_contact = jnp.sum(impl.efc_force[con.efc_address[:, None] + jnp.arange(rows)], axis=-1)
+    is_foot = jnp.any(con.geom[:, :, None] == jnp.array(biped.foot_geoms), axis=1)  # (ncon, 2)
+    return jnp.sum(jnp.where(is_foot, per_contact[:, None], 0.0), axis=0)
+
+
 def foot_contacts(biped: Biped, data: mjx.Data) -> jnp.ndarray:
-    """Boolean [left, right]: is that foot on the ground."""
-    return foot_heights(biped, data) <= biped.config.contact_height
+    """Boolean [left, right]: is that foot on the ground (normal force above contact_force)."""
+    cfg = biped.config
+    if cfg.contact == "height":
+        return foot_heights(biped, data) <= cfg.contact_height
+    return foot_forces(biped, data) > cfg.contact_force
 
 
-def ankle_torques(biped: Biped, u: jnp.ndarray, contacts: jnp.ndarray) -> jnp.ndarray:
-    """The ankle torques [left, right] that actually act: clipped, and zero in swing."""
-    limit = biped.config.ankle_max
-    tau = jnp.clip(u[jnp.array([0, 3])], -limit, limit)
-    if biped.config.stance_only_ankle:
+def ankle_torques(
+    biped: Biped, u: jnp.ndarray, contacts: jnp.ndarray, forces: jnp.ndarray | None = None
+) -> jnp.ndarray:
+    """The ankle torques [left, right] that actually act: clipped, and zero in swing.
+
+    "load" mode limits each to forces * ankle_lever; forces None takes each foot as carrying
+    the whole weight (the fixed limit; what the linearisation about standing uses)."""
+    cfg = biped.config
+    tau = u[jnp.array([0, 3])]
+    if cfg.ankle == "fixed" or (cfg.ankle == "load" and forces is None):
+        tau = jnp.clip(tau, -cfg.ankle_limit, cfg.ankle_limit)
+    elif cfg.ankle == "load":
+        limit = jnp.maximum(forces, 0.0) * cfg.ankle_lever
+        tau = jnp.clip(tau, -limit, limit)
+    if cfg.stance_only_ankle:
         tau = jnp.where(contacts, tau, 0.0)
     return tau
 
 
+def motor_torques(biped: Biped, u: jnp.ndarray) -> jnp.ndarray:
+    """Seed torques with the knees and hips clipped to +-motor_limit (ankles untouched)."""
+    lim = biped.config.motor_limit
+    u = jnp.asarray(u)
+    if lim == float("inf"):
+        return u
+    return u.at[jnp.array([1, 2, 4, 5])].set(jnp.clip(u[jnp.array([1, 2, 4, 5])], -lim, lim))
+
+
 def apply_torques(
-    biped: Biped, data: mjx.Data, u: jnp.ndarray, contacts: jnp.ndarray, push: jnp.ndarray
+    biped: Biped,
+    data: mjx.Data,
+    u: jnp.ndarray,
+    contacts: jnp.ndarray,
+    push: jnp.ndarray,
+    forces: jnp.ndarray | None = None,
 ) -> tuple[mjx.Data, jnp.ndarray]:
     """Write seed torques `u` (6,) and a horizontal torso force `push` into `data`.
 
-    Returns the new data and the 6 torques that act (ankles clipped/zeroed).
+    `forces`: the feet's normal forces, for ankle = "load" (see `ankle_torques`).
+    Returns the new data and the 6 torques that act (ankles clipped/zeroed, motors clipped).
     """
-    ankles = ankle_torques(biped, u, contacts)
+    ankles = ankle_torques(biped, u, contacts, forces)
+    acting = motor_torques(biped, u).at[0].set(ankles[0]).at[3].set(ankles[1])
     # motors are ordered hip_l, knee_l, hip_r, knee_r
-    ctrl = u[jnp.array([2, 1, 5, 4])]
+    ctrl = acting[jnp.array([2, 1, 5, 4])]
     xfrc = jnp.zeros_like(data.xfrc_applied)
     xfrc = xfrc.at[biped.calves[0], 4].set(ankles[0])
     xfrc = xfrc.at[biped.calves[1], 4].set(ankles[1])
     xfrc = xfrc.at[biped.torso, 0].set(push)
-    acting = u.at[0].set(ankles[0]).at[3].set(ankles[1])
     return data.replace(ctrl=ctrl, xfrc_applied=xfrc), acting

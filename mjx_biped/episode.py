@@ -3,6 +3,8 @@
 `rollout(biped, controllers, pushes, cfg)` vmaps `episode` over a leading population axis
 and is the one jitted entry point. A fallen or diverged (NaN) episode keeps a frozen,
 finite state and stops accumulating metrics: "fallen at that step", never an exception.
+Without a trajectory, time runs in chunks of `exit_chunk` steps while any episode of the
+batch is alive, so a population that has all fallen stops early (same metrics).
 """
 
 from __future__ import annotations
@@ -16,13 +18,13 @@ from mujoco import mjx
 
 from mjx_biped import controllers as ctl
 from mjx_biped import feet
-from mjx_biped.coords import apply_torques, foot_contacts, seed_state
+from mjx_biped.coords import apply_torques, foot_contacts, foot_forces, seed_state
 from mjx_biped.disturbance import Push
 from mjx_biped.errors import ConfigError
-from mjx_biped.model import TOTAL_MASS, Biped
+from mjx_biped.model import GRAVITY, HIP_HEIGHT, TOTAL_MASS, Biped, BipedConfig
 from mjx_biped.struct import pytree
 
-GRAVITY = 9.81
+__all__ = ["GRAVITY", "EpisodeConfig", "Metrics", "Trajectory", "broadcast", "episode", "initial_data", "rollout"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,6 +36,12 @@ class EpisodeConfig:
     min_hip_height: float = 0.45  # m: hip lower than this is a fall
     max_pitch: float = 1.0  # rad: torso pitched further is a fall
     min_body_height: float = 0.03  # m: a knee, hip or head this low is on the ground
+    # s: both feet off the ground (no contact force) longer than this is a fall (a running
+    # gait's flight phase lasts ~0.1 s); inf: off
+    max_flight_time: float = 0.25
+    # m: the hip (torso origin; HIP_HEIGHT + foot_radius above the floor standing) higher than
+    # this is a fall: 0.10 m above standing with the default 1 cm feet; inf: off
+    max_hip_height: float = HIP_HEIGHT + BipedConfig.foot_radius + 0.10
     settle_angle: float = 0.01  # rad: "settled" when every angle is this close to standing
     settle_rate: float = 0.05  # rad/s: ... and every rate this small
     min_step_length: float = 0.05  # m: a step lands this far ahead of the other foot and of its last landing
@@ -41,6 +49,7 @@ class EpisodeConfig:
     swing_clearance: float = 0.02  # m: the walking cost's swing-foot clearance
     target_speed: float = 1.0  # m/s: the walking cost's forward speed
     unroll: int = 1  # lax.scan unroll of the inner time loop
+    exit_chunk: int = 100  # steps per chunk between "all fallen?" checks (no trajectory); 0: never stop early
 
     def __post_init__(self) -> None:
         if not (self.duration > 0 and self.duration < 1e4):
@@ -49,12 +58,22 @@ class EpisodeConfig:
             raise ConfigError(f"episode.record_every: must be >= 0, got {self.record_every}")
         if self.unroll < 1:
             raise ConfigError(f"episode.unroll: must be >= 1, got {self.unroll}")
+        if self.exit_chunk < 0:
+            raise ConfigError(f"episode.exit_chunk: must be >= 0, got {self.exit_chunk}")
+        if not self.max_flight_time > 0:
+            raise ConfigError(f"episode.max_flight_time: must be > 0 s (inf: off), got {self.max_flight_time!r}")
+        if not self.max_hip_height > self.min_hip_height:
+            raise ConfigError(f"episode.max_hip_height: must be > min_hip_height, got {self.max_hip_height!r}")
         for key in ("min_air_time", "min_step_length"):
             if not getattr(self, key) >= 0:
                 raise ConfigError(f"episode.{key}: must be >= 0, got {getattr(self, key)!r}")
 
     def n_steps(self, timestep: float) -> int:
         return max(1, round(self.duration / timestep))
+
+    def max_flight_steps(self, timestep: float) -> float:
+        """Steps with both feet off the ground that end the episode as fallen (inf: never)."""
+        return self.max_flight_time if self.max_flight_time == float("inf") else round(self.max_flight_time / timestep)
 
 
 @pytree
@@ -103,7 +122,8 @@ class Trajectory:
     qvel: jnp.ndarray  # (F, 7)
     state: jnp.ndarray  # (F, 12) seed state
     torque: jnp.ndarray  # (F, 6) torques acting (last step of the frame)
-    contacts: jnp.ndarray  # (F, 2)
+    contacts: jnp.ndarray  # (F, 2) feet on the ground (normal force above contact_force)
+    forces: jnp.ndarray  # (F, 2) feet's normal forces (N) in the frame's step: they acted with `torque`
     com: jnp.ndarray  # (F, 2)
     alive: jnp.ndarray  # (F,)
     stage: jnp.ndarray  # (F,)
@@ -114,7 +134,9 @@ class _Carry:
     data: mjx.Data
     cstate: ctl.ControllerState
     m: Metrics
-    prev_contact: jnp.ndarray
+    contact: jnp.ndarray  # (2,) feet on the ground in `data` (its latest contact forces)
+    prev_contact: jnp.ndarray  # (2,) the same one step earlier
+    flight: jnp.ndarray  # int32 steps with both feet off the ground
     feet: feet.FootState
     prev_com: jnp.ndarray  # (2,)
     prev_vel: jnp.ndarray  # (2,) COM velocity over the previous step
@@ -136,10 +158,16 @@ def _com(data: mjx.Data) -> jnp.ndarray:
     return data.subtree_com[1, jnp.array([0, 2])]
 
 
-def _fallen(biped: Biped, cfg: EpisodeConfig, d: mjx.Data) -> jnp.ndarray:
+def _fallen(biped: Biped, cfg: EpisodeConfig, d: mjx.Data, flight: jnp.ndarray) -> jnp.ndarray:
+    """Hip too low or too high, torso pitched over, a knee/hip/head down, or flying too long."""
     hip_z = d.site_xpos[biped.hip_site, 2]
     lows = d.site_xpos[jnp.array((*biped.knee_sites, biped.hip_site, biped.head_site)), 2]
-    return (hip_z < cfg.min_hip_height) | (jnp.abs(d.qpos[2]) > cfg.max_pitch) | jnp.any(lows < cfg.min_body_height)
+    fell = (hip_z < cfg.min_hip_height) | (jnp.abs(d.qpos[2]) > cfg.max_pitch) | jnp.any(lows < cfg.min_body_height)
+    if cfg.max_hip_height < float("inf"):
+        fell |= hip_z > cfg.max_hip_height
+    if cfg.max_flight_time < float("inf"):
+        fell |= flight > cfg.max_flight_steps(biped.config.timestep)
+    return fell
 
 
 def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, c: _Carry) -> _Carry:
@@ -147,13 +175,13 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     d, m = c.data, c.m
     t = d.time
     x = seed_state(d)
-    contacts = foot_contacts(biped, d)
+    contacts = c.contact
     feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
     touchdown, stepped, feet_state = feet.events(
         c.feet, c.prev_contact, contacts, feet_x, feet.min_air_steps(cfg.min_air_time, dt), cfg.min_step_length
     )
-    u, cstate = ctl.act(ctrl, c.cstate, x, t, jnp.any(touchdown))
-    d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt))
+    u, cstate = ctl.act(ctrl, c.cstate, x, t, touchdown)
+    d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt), foot_forces(biped, d))
     d_new = mjx.step(biped.mx, d_in)
     acting = jnp.where(jnp.isfinite(acting), acting, 0.0)  # NaN gains: the step diverges below
 
@@ -161,7 +189,9 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     # a diverged step keeps the last finite state, so nothing downstream sees NaN
     d_new = jax.tree_util.tree_map(lambda a, b: jnp.where(finite, a, b), d_new, d_in.replace(time=d_new.time))
     live = m.alive  # this step counts if the episode was alive when it began
-    fell = live & (~finite | _fallen(biped, cfg, d_new))
+    contacts_new = foot_contacts(biped, d_new)
+    flight = jnp.where(jnp.any(contacts_new), 0, c.flight + 1)
+    fell = live & (~finite | _fallen(biped, cfg, d_new, flight))
 
     com = _com(d_new)
     vel = (com - c.prev_com) / dt
@@ -212,7 +242,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         last_step_time=jnp.where(live & any_step, t, m.last_step_time),
         step_length_sum=add(m.step_length_sum, jnp.sum(jnp.where(stepped, feet_x - feet_x[::-1], 0.0))),
     )
-    return _Carry(d_new, cstate, m, contacts, feet_state, com, vel, acting, c.n_alive + live)
+    return _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, vel, acting, c.n_alive + live)
 
 
 def _frame(biped: Biped, c: _Carry) -> Trajectory:
@@ -223,7 +253,8 @@ def _frame(biped: Biped, c: _Carry) -> Trajectory:
         qvel=d.qvel,
         state=seed_state(d),
         torque=c.torque,
-        contacts=foot_contacts(biped, d),
+        contacts=c.contact,
+        forces=foot_forces(biped, d),
         com=_com(d),
         alive=c.m.alive,
         stage=c.cstate.stage,
@@ -266,6 +297,8 @@ def episode(
         ctl.init_state(x, d.time),
         m,
         contacts,
+        contacts,
+        jnp.int32(0),
         feet.initial(d.site_xpos[jnp.array(biped.ankle_sites), 0]),
         com,
         jnp.zeros(2),
@@ -280,6 +313,12 @@ def episode(
         return jax.lax.scan(lambda c, _: (step(c), None), c, None, length=n, unroll=min(cfg.unroll, n))[0]
 
     n = cfg.n_steps(biped.config.timestep)
+    if cfg.record_every == 0 and 0 < cfg.exit_chunk < n:
+        # chunks while any episode (of the vmapped batch) is alive; the rest, if any, plainly
+        k = cfg.exit_chunk
+        more = lambda ic: (ic[0] < n // k) & ic[1].m.alive  # noqa: E731
+        c = jax.lax.while_loop(more, lambda ic: (ic[0] + 1, run(ic[1], k)), (jnp.int32(0), c))[1]
+        return run(c, n % k).m, None
     if cfg.record_every == 0:
         return run(c, n).m, None
     k = cfg.record_every

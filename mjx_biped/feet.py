@@ -1,26 +1,51 @@
-"""Foot events: debounced touchdowns and steps.
+"""Foot events: debounced touchdowns, and steps that alternate and travel.
 
 A touchdown is a foot reaching the ground after at least `min_air_time` in the air, so
-contact chatter after a landing is not another touchdown. A step is a touchdown ahead of
-the other foot that also lands at least `min_step_length` ahead of where that foot last
-landed, so tapping or bouncing in place is no step.
+contact chatter after a landing is not another touchdown. A step is a touchdown of a foot
+that
+  - lands more than `min_step_length` ahead of the other foot,
+  - lands more than `min_step_length` ahead of where it last landed (progress),
+  - travelled more than `min_step_length` in the air (from where it left the ground, so a
+    foot slid forward on the ground and then tapped down is no step), and
+  - is not the foot that made the latest step: feet alternate (the first step may be
+    either foot's), so one foot shuffling forward while the other stays put is one step.
+Tapping, bouncing (one foot or both) and sliding in place are no steps.
+
+`events` works on jax arrays (MJX episodes) and on numpy arrays with a leading batch axis
+(`native.py`), so both backends count with the very same rules.
 """
 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from mjx_biped.struct import pytree
+
+NO_FOOT = -1  # FootState.last before any step
 
 
 @pytree
 class FootState:
-    air: jnp.ndarray  # (2,) int32 steps since each foot left the ground (0 while on it)
-    anchor: jnp.ndarray  # (2,) foot x where it last touched down (its start x before that)
+    air: jnp.ndarray  # (..., 2) int steps since each foot left the ground (0 while on it)
+    anchor: jnp.ndarray  # (..., 2) foot x where it last touched down (its start x before that)
+    liftoff: jnp.ndarray  # (..., 2) foot x when it was last on the ground
+    last: jnp.ndarray  # (...,) int the foot (0 left, 1 right) that made the latest step; NO_FOOT before
+
+
+def _xp(a):
+    return np if isinstance(a, np.ndarray) else jnp
 
 
 def initial(feet_x: jnp.ndarray) -> FootState:
-    return FootState(air=jnp.zeros(2, jnp.int32), anchor=feet_x)
+    """Both feet anchored where they are, no step made yet (jax or numpy, any batch shape)."""
+    xp = _xp(feet_x)
+    return FootState(
+        air=xp.zeros(feet_x.shape, xp.int32),
+        anchor=feet_x,
+        liftoff=feet_x,
+        last=xp.full(feet_x.shape[:-1], NO_FOOT, xp.int32),
+    )
 
 
 def min_air_steps(min_air_time: float, dt: float) -> int:
@@ -35,13 +60,22 @@ def events(
     min_air_steps: int,
     min_step_length: float,
 ) -> tuple[jnp.ndarray, jnp.ndarray, FootState]:
-    """(touchdown (2,), step (2,), new state) for this step's contacts [left, right].
+    """(touchdown (..., 2), step (..., 2), new state) for this step's contacts [left, right].
 
     Air time is counted in whole steps, so MJX (float32) and native (float64) agree exactly."""
+    xp = _xp(contacts)
     touchdown = contacts & ~prev_contact & (fs.air >= min_air_steps)
-    ahead = feet_x - feet_x[::-1] > min_step_length
-    moved = feet_x - fs.anchor > min_step_length
-    step = touchdown & ahead & moved
-    air = jnp.where(contacts, 0, fs.air + 1)
-    # a foot that is on the ground and not landing keeps its anchor (chatter cannot reset it)
-    return touchdown, step, FootState(air=air, anchor=jnp.where(touchdown, feet_x, fs.anchor))
+    ahead = feet_x - feet_x[..., ::-1] > min_step_length
+    progress = feet_x - fs.anchor > min_step_length
+    swung = feet_x - fs.liftoff > min_step_length
+    turn = fs.last[..., None] != xp.arange(2)  # the other foot made the latest step, or none has
+    step = touchdown & ahead & progress & swung & turn  # `ahead` holds for one foot at most
+    last = xp.where(step[..., 0], 0, xp.where(step[..., 1], 1, fs.last)).astype(xp.int32)
+    new = FootState(
+        air=xp.where(contacts, 0, fs.air + 1).astype(xp.int32),
+        # a foot that is on the ground and not landing keeps its anchor (chatter cannot reset it)
+        anchor=xp.where(touchdown, feet_x, fs.anchor),
+        liftoff=xp.where(contacts, feet_x, fs.liftoff),
+        last=last,
+    )
+    return touchdown, step, new

@@ -3,6 +3,7 @@
 Bodies: torso (root: slide x, slide z, hinge pitch), thigh_l/r (hip hinges), calf_l/r
 (knee hinges); a sphere foot at each ankle is the only geometry that touches the floor.
 Ankle torques are not actuators: they act between calf and ground (see `coords.py`).
+Hip and knee motors are limited to +-motor_limit N m through their ctrlrange.
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ THIGH_MASS, THIGH_I, THIGH_COM, THIGH_LEN = 5.676, 0.09592, 0.1898, 0.3918
 CALF_MASS, CALF_I, CALF_COM, CALF_LEN = 6.8952, 0.1535, 0.2384, 0.3810
 TOTAL_MASS = TORSO_MASS + 2 * THIGH_MASS + 2 * CALF_MASS
 HIP_HEIGHT = THIGH_LEN + CALF_LEN  # above the ankle, standing straight
+GRAVITY = 9.81  # m/s^2, MuJoCo's default
+CONDIM = 3  # foot-floor contacts: normal and two tangential directions
+ANKLE_MODES = ("fixed", "load", "off")
+CONTACT_MODES = ("force", "height")
 
 # qpos layout (qvel has the same layout: all joints are 1-dof).
 QPOS_NAMES = ("root_x", "root_z", "root_pitch", "hip_l", "knee_l", "hip_r", "knee_r")
@@ -35,10 +40,18 @@ class BipedConfig:
     timestep: float = 0.001
     friction: float = 2.0  # foot-floor Coulomb coefficient (the seed: infinite)
     foot_radius: float = 0.01
-    ankle_limit: float = 74.0  # N m, the foot's support polygon
-    ankle_limited: bool = True  # False: the seed's unlimited-ankle "flipper"
+    ankle_limit: float = 74.0  # N m, the foot's support polygon: the most a foot carrying the whole weight takes
+    # ankle torque limit: "fixed" +-ankle_limit while that foot is on the ground (the seed);
+    # "load" +-F_n * ankle_limit / (M g), F_n that foot's contact normal force; "off" unlimited ("flipper")
+    ankle: str = "fixed"
+    ankle_limited: bool = True  # old name, always == (ankle != "off"); False sets ankle = "off"
     stance_only_ankle: bool = True  # ankle torque only while that foot is on the ground
-    contact_height: float = 0.002  # a foot whose sphere is this close to the floor is "on"
+    # a foot is "on the ground" when its contact normal force (the latest constraint solution)
+    # exceeds contact_force; "height" is the old test: its sphere within contact_height of the floor
+    contact: str = "force"
+    contact_force: float = 1.0  # N (the body weighs 737 N): far above solver noise, far below a loaded foot
+    contact_height: float = 0.002  # m, only for contact = "height"
+    motor_limit: float = 300.0  # N m, peak |torque| of each hip and knee motor; inf: the seed's unlimited motors
     solver: str = "newton"  # newton | cg
     iterations: int = 4
     ls_iterations: int = 8
@@ -51,7 +64,11 @@ class BipedConfig:
             "friction": self.friction > 0,
             "foot_radius": 0 < self.foot_radius <= 0.1,
             "ankle_limit": self.ankle_limit >= 0,
+            "ankle": self.ankle in ANKLE_MODES,
+            "contact": self.contact in CONTACT_MODES,
+            "contact_force": 0 <= self.contact_force < float("inf"),
             "contact_height": self.contact_height >= 0,
+            "motor_limit": self.motor_limit > 0,
             "solver": self.solver in ("newton", "cg"),
             "iterations": self.iterations >= 1,
             "ls_iterations": self.ls_iterations >= 1,
@@ -61,16 +78,30 @@ class BipedConfig:
         for key, ok in checks.items():
             if not ok:
                 raise ConfigError(f"model.{key}: invalid value {getattr(self, key)!r}")
+        # the old bool is an alias: ankle_limited = false means ankle = "off"
+        if not self.ankle_limited and self.ankle == "load":
+            raise ConfigError('model.ankle_limited: false (the old "off") contradicts ankle = "load"; leave it out')
+        if not self.ankle_limited:
+            object.__setattr__(self, "ankle", "off")
+        object.__setattr__(self, "ankle_limited", self.ankle != "off")
 
     @property
     def ankle_max(self) -> float:
-        return self.ankle_limit if self.ankle_limited else float("inf")
+        """The ankle torque limit of a fully loaded foot (N m; inf when off)."""
+        return float("inf") if self.ankle == "off" else self.ankle_limit
+
+    @property
+    def ankle_lever(self) -> float:
+        """m: "load" mode's |tau| <= F_n * ankle_lever, so the whole weight on one foot gives ankle_limit."""
+        return self.ankle_limit / (TOTAL_MASS * GRAVITY)
 
 
 def mjcf(cfg: BipedConfig = BipedConfig()) -> str:
     """The MJCF text of the biped for `cfg` (what logs attach and replay loads)."""
     r = cfg.foot_radius
     mu = cfg.friction
+    lim = cfg.motor_limit
+    limits = f' ctrllimited="true" ctrlrange="{-lim} {lim}"' if lim < float("inf") else ""
 
     def leg(side: str, y: float, rgba: str) -> str:
         return f"""
@@ -117,13 +148,13 @@ def mjcf(cfg: BipedConfig = BipedConfig()) -> str:
     </body>
   </worldbody>
   <contact>
-    <pair geom1="foot_l" geom2="floor" condim="3" friction="{mu} {mu} 0.005 0.0001 0.0001"
+    <pair geom1="foot_l" geom2="floor" condim="{CONDIM}" friction="{mu} {mu} 0.005 0.0001 0.0001"
           solref="{cfg.solref_timeconst} 1"/>
-    <pair geom1="foot_r" geom2="floor" condim="3" friction="{mu} {mu} 0.005 0.0001 0.0001"
+    <pair geom1="foot_r" geom2="floor" condim="{CONDIM}" friction="{mu} {mu} 0.005 0.0001 0.0001"
           solref="{cfg.solref_timeconst} 1"/>
   </contact>
   <actuator>
-    {"".join(f'<motor name="{a}" joint="{a}"/>' for a in ACTUATORS)}
+    {"".join(f'<motor name="{a}" joint="{a}"{limits}/>' for a in ACTUATORS)}
   </actuator>
 </mujoco>
 """
@@ -141,6 +172,7 @@ class Biped:
     knee_sites: tuple[int, int] = static_field(default=(0, 0))
     hip_site: int = static_field(default=0)
     head_site: int = static_field(default=0)
+    foot_geoms: tuple[int, int] = static_field(default=(0, 0))
 
 
 def native_model(cfg: BipedConfig = BipedConfig(), xml: str | None = None) -> mujoco.MjModel:
@@ -153,6 +185,10 @@ def site_ids(m: mujoco.MjModel) -> dict[str, int]:
         name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name)
         for name in ("ankle_l", "ankle_r", "knee_l", "knee_r", "hip", "head")
     }
+
+
+def foot_geom_ids(m: mujoco.MjModel) -> tuple[int, int]:
+    return tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"foot_{s}") for s in "lr")
 
 
 def load(cfg: BipedConfig = BipedConfig(), xml: str | None = None) -> Biped:
@@ -169,6 +205,7 @@ def load(cfg: BipedConfig = BipedConfig(), xml: str | None = None) -> Biped:
         knee_sites=(s["knee_l"], s["knee_r"]),
         hip_site=s["hip"],
         head_site=s["head"],
+        foot_geoms=foot_geom_ids(m),
     )
 
 

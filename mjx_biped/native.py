@@ -1,8 +1,11 @@
-"""The CPU peer: the same controllers on native MuJoCo (`mujoco.batch`, all cores, numpy).
+"""The CPU peer: the same controllers on native MuJoCo (numpy, one MjData per simulation).
 
-A numpy mirror of `controllers.act`, `coords` and the fall test, so MJX results can be
-checked against native MuJoCo on the same MJCF. Native MuJoCo silently resets a diverged
-simulation (warning BADQACC): we read `warning` and count that as diverged and fallen.
+A numpy mirror of `controllers.act`, `coords` (motor and ankle limits, contact from the
+feet's normal forces), `feet` (the same `feet.events`) and the fall tests, so MJX results
+can be checked against native MuJoCo on the same MJCF. Native MuJoCo silently resets a
+diverged simulation (warning BADQACC): we read `warning` and count that as diverged and
+fallen. Each simulation is its own MjData, stepped in turn (`mujoco.batch` cannot expose
+the constraint forces the contact and ankle rules need): correctness over speed.
 """
 
 from __future__ import annotations
@@ -12,13 +15,12 @@ import dataclasses
 import jax
 import mujoco
 import numpy as np
-from mujoco import batch as mj_batch
 
+from mjx_biped import feet
 from mjx_biped.controllers import Controller
 from mjx_biped.disturbance import Push
 from mjx_biped.episode import EpisodeConfig
-from mjx_biped.feet import min_air_steps
-from mjx_biped.model import BipedConfig, site_ids
+from mjx_biped.model import BipedConfig, foot_geom_ids, site_ids
 
 _SEED = np.array(
     [[0, 0, 1, 1, 1, 0, 0], [0, 0, 0, 0, 1, 0, 0], [0, 0, 0, 1, 0, 0, 0],
@@ -32,11 +34,13 @@ class NativeResult:
     alive: np.ndarray  # (B,)
     fall_time: np.ndarray  # (B,)
     diverged: np.ndarray  # (B,)
+    steps: np.ndarray | None = None  # (B,) as Metrics.steps
+    touchdowns: np.ndarray | None = None  # (B, 2)
     time: np.ndarray | None = None  # (F,)
     qpos: np.ndarray | None = None  # (B, F, 7)
     qvel: np.ndarray | None = None
     torque: np.ndarray | None = None  # (B, F, 6)
-    contacts: np.ndarray | None = None  # (B, F, 2)
+    contacts: np.ndarray | None = None  # (B, F, 2) feet on the ground (after each frame's last step)
 
 
 def act(ctrl: dict, stage, t0, q_start, x, t, touchdown):
@@ -44,6 +48,9 @@ def act(ctrl: dict, stage, t0, q_start, x, t, touchdown):
     K, target, bias, duration, ramp = (ctrl[k] for k in ("K", "target", "bias", "duration", "ramp"))
     n = K.shape[1]
     rows = np.arange(K.shape[0])
+    if touchdown.ndim == 2:  # per foot [left, right], as controllers.act
+        feet_ = np.asarray(ctrl["switch_foot"], np.int64)[stage] if ctrl["switch_foot"] else np.full(len(rows), -1)
+        touchdown = np.where(feet_ < 0, np.any(touchdown, axis=1), touchdown[rows, np.clip(feet_, 0, 1)])
     if n > 1:
         elapsed = t - t0
         time_up = elapsed >= duration[rows, stage]
@@ -67,8 +74,28 @@ def to_numpy(ctrls: Controller) -> dict:
     d = {k: np.asarray(getattr(ctrls, k), dtype=np.float64) for k in ("K", "target", "bias", "duration", "ramp")}
     if d["K"].ndim == 3:
         d = {k: v[None] for k, v in d.items()}
-    d.update(switch=ctrls.switch, loop_to=ctrls.loop_to)
+    d.update(switch=ctrls.switch, loop_to=ctrls.loop_to, switch_foot=tuple(getattr(ctrls, "switch_foot", ())))
     return d
+
+
+def foot_forces(model: mujoco.MjModel, data: mujoco.MjData, foot_geoms: tuple[int, int]) -> np.ndarray:
+    """Normal force (N) of each foot's floor contacts, [left, right] (`mujoco.mj_contactForce`)."""
+    out, f6 = np.zeros(2), np.zeros(6)
+    for i in range(data.ncon):
+        mujoco.mj_contactForce(model, data, i, f6)
+        for k, g in enumerate(foot_geoms):
+            if g in data.contact.geom[i]:
+                out[k] += f6[0]
+    return out
+
+
+def ankle_torques(bcfg: BipedConfig, u: np.ndarray, contacts: np.ndarray, forces: np.ndarray) -> np.ndarray:
+    """(B, 2) acting ankle torques, as `coords.ankle_torques`."""
+    tau = u[:, [0, 3]]
+    if bcfg.ankle != "off":
+        limit = bcfg.ankle_limit if bcfg.ankle == "fixed" else np.maximum(forces, 0.0) * bcfg.ankle_lever
+        tau = np.clip(tau, -limit, limit)
+    return np.where(contacts, tau, 0.0) if bcfg.stance_only_ankle else tau
 
 
 def rollout(
@@ -80,71 +107,91 @@ def rollout(
     nthread: int = 0,
     qpos0: np.ndarray | None = None,
 ) -> NativeResult:
-    """Run B episodes on native MuJoCo; controllers/pushes batched as for `episode.rollout`."""
+    """Run B episodes on native MuJoCo; controllers/pushes batched as for `episode.rollout`.
+
+    `nthread` is accepted for callers of the `mujoco.batch` version and ignored."""
+    del nthread
     c = to_numpy(ctrls)
     B = c["K"].shape[0]
     force, start, length = (
         np.asarray(getattr(pushes, k), np.float64).reshape(B, -1) for k in ("force", "start", "length")
     )
-    sim = mj_batch.Batch(model, nsim=B, nthread=nthread)
-    qpos, qvel, ctrl_in = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl")
-    xfrc, site = sim.bind("xfrc_applied"), sim.bind("site_xpos")
-    if qpos0 is not None:
-        qpos[:] = qpos0
-    sim.forward()
+    sims = [mujoco.MjData(model) for _ in range(B)]
+    for b, d in enumerate(sims):
+        if qpos0 is not None:
+            d.qpos[:] = np.asarray(qpos0)[b] if np.ndim(qpos0) == 2 else qpos0
+        mujoco.mj_forward(model, d)
     s = site_ids(model)
     ankles, knees = [s["ankle_l"], s["ankle_r"]], [s["knee_l"], s["knee_r"]]
+    geoms = foot_geom_ids(model)
     torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
     calves = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("calf_l", "calf_r")]
     dt = model.opt.timestep
     n = cfg.n_steps(dt)
+    get = lambda name: np.stack([getattr(d, name) for d in sims])  # noqa: E731
+
+    def on_ground():
+        forces = np.stack([foot_forces(model, d, geoms) for d in sims])
+        if bcfg.contact == "height":
+            return forces, get("site_xpos")[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
+        return forces, forces > bcfg.contact_force
+
+    qpos, qvel = get("qpos"), get("qvel")
     stage = np.zeros(B, np.int64)
     t0 = np.zeros(B)
-    x = np.concatenate([qpos @ _SEED.T, qvel @ _SEED.T], axis=1)
-    q_start = x[:, :6].copy()
+    q_start = (qpos @ _SEED.T).copy()
     alive, diverged = np.ones(B, bool), np.zeros(B, bool)
     fall = np.full(B, cfg.duration)
-    prev = site[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
-    air = np.zeros((B, 2), np.int64)  # steps each foot has been in the air
-    air_steps = min_air_steps(cfg.min_air_time, dt)
+    steps, touchdowns = np.zeros(B, np.int64), np.zeros((B, 2), np.int64)
+    forces, contacts = on_ground()
+    prev = contacts
+    fs = feet.initial(get("site_xpos")[:, ankles, 0])
+    flight = np.zeros(B, np.int64)
+    air_steps = feet.min_air_steps(cfg.min_air_time, dt)
+    max_flight = cfg.max_flight_steps(dt)
     frames: list[tuple] = []
     torque = np.zeros((B, 6))
 
     def record(t):
-        frames.append((t, qpos.copy(), qvel.copy(), torque.copy(), prev.copy()))
+        frames.append((t, qpos.copy(), qvel.copy(), torque.copy(), contacts.copy()))
 
     if cfg.record_every:
         record(0.0)
     for i in range(n):
         t = i * dt
         x = np.concatenate([qpos @ _SEED.T, qvel @ _SEED.T], axis=1)
-        contacts = site[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
-        touchdown = np.any(contacts & ~prev & (air >= air_steps), axis=1)  # as mjx_biped.feet
-        air = np.where(contacts, 0, air + 1)
+        feet_x = get("site_xpos")[:, ankles, 0]
+        touchdown, stepped, fs = feet.events(fs, prev, contacts, feet_x, air_steps, cfg.min_step_length)
         u, stage, t0, q_start = act(c, stage, t0, q_start, x, t, touchdown)
-        ank = np.clip(u[:, [0, 3]], -bcfg.ankle_max, bcfg.ankle_max)
-        if bcfg.stance_only_ankle:
-            ank = np.where(contacts, ank, 0.0)
         torque = u.copy()
-        torque[:, [0, 3]] = ank
-        ctrl_in[:] = u[:, [2, 1, 5, 4]]
-        xfrc[:] = 0.0
-        xfrc[:, calves, 4] = ank
+        torque[:, [1, 2, 4, 5]] = np.clip(u[:, [1, 2, 4, 5]], -bcfg.motor_limit, bcfg.motor_limit)
+        torque[:, [0, 3]] = ankle_torques(bcfg, u, contacts, forces)
         overlap = np.clip(np.minimum(t + dt, start + length) - np.maximum(t, start), 0.0, dt)
-        xfrc[:, torso, 0] = np.sum(force * overlap, axis=1) / dt
-        sim.step()
-        bad = (sim.warning[:, _BADQACC, 0] > 0) | ~np.all(np.isfinite(qpos), axis=1)
+        push = np.sum(force * overlap, axis=1) / dt
+        for b, d in enumerate(sims):
+            d.ctrl[:] = torque[b, [2, 1, 5, 4]]
+            d.xfrc_applied[:] = 0.0
+            d.xfrc_applied[calves, 4] = torque[b, [0, 3]]
+            d.xfrc_applied[torso, 0] = push[b]
+            mujoco.mj_step(model, d)
+        qpos, qvel, site = get("qpos"), get("qvel"), get("site_xpos")
+        bad = np.array([d.warning[_BADQACC].number > 0 for d in sims]) | ~np.all(np.isfinite(qpos), axis=1)
+        prev = contacts
+        forces, contacts = on_ground()
+        flight = np.where(np.any(contacts, axis=1), 0, flight + 1)
         hip_z = site[:, s["hip"], 2]
         lows = site[:, knees + [s["hip"], s["head"]], 2]
         fell = alive & (bad | (hip_z < cfg.min_hip_height) | (np.abs(qpos[:, 2]) > cfg.max_pitch)
-                        | np.any(lows < cfg.min_body_height, axis=1))  # fmt: skip
+                        | np.any(lows < cfg.min_body_height, axis=1) | (hip_z > cfg.max_hip_height)
+                        | (flight > max_flight))  # fmt: skip
+        steps += np.where(alive, np.sum(stepped, axis=1), 0)
+        touchdowns += np.where(alive[:, None], touchdown, 0)
         diverged |= alive & bad
         fall = np.where(fell, t + dt, fall)
         alive &= ~fell
-        prev = contacts
         if cfg.record_every and (i + 1) % cfg.record_every == 0:
             record((i + 1) * dt)
-    out = NativeResult(alive=alive, fall_time=fall, diverged=diverged)
+    out = NativeResult(alive=alive, fall_time=fall, diverged=diverged, steps=steps, touchdowns=touchdowns)
     if frames:
         out.time = np.array([f[0] for f in frames])
         out.qpos, out.qvel, out.torque, out.contacts = (np.stack([f[k] for f in frames], axis=1) for k in (1, 2, 3, 4))

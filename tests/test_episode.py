@@ -1,5 +1,7 @@
 """Batched episodes: standing, pushes, falls, divergence, torque signs, validation."""
 
+import dataclasses
+
 import jax
 import numpy as np
 import pytest
@@ -45,18 +47,22 @@ def test_nan_state_ends_episode_as_fallen(biped):
 
 
 def test_huge_and_nan_gains_fall_without_crashing(biped):
+    """Huge gains saturate the 300 N m motors and 74 N m ankles (no divergence: with
+    unlimited motors they diverge, tests/test_native.py); NaN gains diverge at once."""
     nan_pd = ctl.manual_pd().replace(K=ctl.manual_pd().K.at[0, 1, 1].set(np.nan))
     c, p = broadcast(ctl.stack([ctl.pd(1e9, 1e7), ctl.manual_pd(), nan_pd]), disturbance.impulse_sweep([20.0] * 3, 0.5))
     m, _ = rollout(biped, c, p, CFG)
-    assert list(np.asarray(m.alive)) == [False, True, False]
-    assert bool(m.diverged[2]) and float(m.fall_time[2]) <= 2 * biped.config.timestep
+    assert list(np.asarray(m.diverged)) == [False, False, True] and list(np.asarray(m.alive))[1:] == [True, False]
+    np.testing.assert_array_equal(np.asarray(m.torque_peak[0]), [74.0, 300.0, 300.0, 74.0, 300.0, 300.0])
+    assert float(m.fall_time[2]) <= 2 * biped.config.timestep
     assert all(np.all(np.isfinite(np.asarray(x))) for x in jax.tree_util.tree_leaves(m) if x.dtype.kind == "f")
 
 
 def test_torque_signs_and_stance_only_ankle(biped):
     """+hip torque opens the hip; +ankle torque tips the body forward on the ground and does
     nothing in the air (ankle torque only exists while the foot is on the ground)."""
-    cfg = EpisodeConfig(duration=0.1, record_every=100, min_hip_height=0.0, min_body_height=-1.0)
+    cfg = EpisodeConfig(duration=0.1, record_every=100, min_hip_height=0.0, min_body_height=-1.0,
+                        max_hip_height=float("inf"))  # fmt: skip
     hip = ctl.pd(0.0, 0.0, bias=[0, 0, 5.0, 0, 0, 0])
     ankle = ctl.pd(0.0, 0.0, bias=[30.0, 0, 0, 30.0, 0, 0])
     qpos0 = np.zeros((3, 7), np.float32)
@@ -68,6 +74,19 @@ def test_torque_signs_and_stance_only_ankle(biped):
     assert final[1, 0] > 1e-3 and final[1, 3] > 1e-3  # both calves tipped forward
     np.testing.assert_allclose(final[2, :6], 0.0, atol=1e-6)  # in the air: no ankle torque
     assert np.all(np.asarray(tr.torque[2, -1, [0, 3]]) == 0)
+
+
+def test_early_exit_gives_the_same_metrics(biped):
+    """Chunks of 70 steps while any episode is alive (1.23 s: 17 chunks and a 40-step rest)
+    against one scan over every step: bit-identical metrics. All three fall, so the chunked
+    run stops early."""
+    c, p = broadcast(ctl.stack([ctl.manual_pd()] * 3), disturbance.impulse_sweep([60.0, 80.0, 100.0], start=0.1))
+    cfg = EpisodeConfig(duration=1.23, exit_chunk=70)
+    chunked, _ = rollout(biped, c, p, cfg)
+    plain, _ = rollout(biped, c, p, dataclasses.replace(cfg, exit_chunk=0))
+    assert not np.any(np.asarray(chunked.alive)) and np.all(np.asarray(chunked.fall_time) < cfg.duration - 0.1)
+    for f in dataclasses.fields(chunked):
+        np.testing.assert_array_equal(np.asarray(getattr(chunked, f.name)), np.asarray(getattr(plain, f.name)), f.name)
 
 
 def test_trajectory_is_decimated(biped):
@@ -84,6 +103,9 @@ def test_trajectory_is_decimated(biped):
         lambda: EpisodeConfig(duration=-1.0),
         lambda: EpisodeConfig(duration=float("nan")),
         lambda: EpisodeConfig(record_every=-1),
+        lambda: EpisodeConfig(exit_chunk=-1),
+        lambda: EpisodeConfig(max_flight_time=0.0),
+        lambda: EpisodeConfig(max_hip_height=0.4),
         lambda: disturbance.push(20000.0, 1.0, -0.001),
         lambda: disturbance.push(float("nan")),
     ],

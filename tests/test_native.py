@@ -2,9 +2,10 @@
 
 import jax
 import numpy as np
+from test_walking_metrics import ankle_pusher, thrower
 
 from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, native
+from mjx_biped import disturbance, model, native
 from mjx_biped.episode import EpisodeConfig, broadcast, rollout
 
 
@@ -24,11 +25,14 @@ def test_mjx_matches_native_on_pd_standing_with_push(biped, native_model):
     assert np.all(nr.alive) and np.all(np.asarray(m.alive))
 
 
-def test_native_flags_divergence(native_model, biped):
+def test_native_flags_divergence():
+    """Huge gains on unlimited motors blow up both simulations (with the 300 N m default they
+    only saturate: tests/test_episode.py)."""
+    bcfg = model.BipedConfig(motor_limit=float("inf"))
     cfg = EpisodeConfig(duration=0.3)
     c, p = broadcast(ctl.stack([ctl.pd(1e9, 1e7)]), disturbance.impulse_sweep([20.0], start=0.05))
-    nr = native.rollout(native_model, biped.config, c, p, cfg, nthread=1)
-    m, _ = rollout(biped, c, p, cfg)
+    nr = native.rollout(model.native_model(bcfg), bcfg, c, p, cfg, nthread=1)
+    m, _ = rollout(model.load(bcfg), c, p, cfg)
     assert not nr.alive[0] and not bool(jax.device_get(m.alive)[0])
 
 
@@ -47,3 +51,26 @@ def test_mjx_matches_native_on_a_staged_trajectory_controller(biped, native_mode
     assert np.abs(np.asarray(tr.qpos)).max() > 0.05
     np.testing.assert_allclose(np.asarray(tr.qpos), nr.qpos, atol=1e-3)
     assert bool(m.alive[0]) and nr.alive[0]
+
+
+def test_mjx_matches_native_on_load_ankles_motor_limits_and_flight():
+    """Load-limited ankles and 300 N m motors, the hip-height test off: a stander pushing its
+    ankles with 200 N m (each limited to its load share) agrees to 1e-3 throughout; a jump
+    (crouch, then Kp 5000 to straight legs) saturates the motors, leaves the ground and is
+    ended by the flight test at the same step on both."""
+    bcfg = model.BipedConfig(ankle="load")
+    cfg = EpisodeConfig(duration=0.8, record_every=10, max_hip_height=float("inf"))
+    c, p = broadcast(ctl.stack([ankle_pusher(), thrower()]), disturbance.none())
+    m, tr = rollout(model.load(bcfg), c, p, cfg)
+    nr = native.rollout(model.native_model(bcfg), bcfg, c, p, cfg)
+    q, tq = np.asarray(tr.qpos), np.asarray(tr.torque)
+    np.testing.assert_allclose(q[0], nr.qpos[0], atol=1e-3)
+    np.testing.assert_allclose(tq[0], nr.torque[0], atol=1.0)  # load limits: 0.1 m x float32 forces
+    assert bool(m.alive[0]) and nr.alive[0]
+    assert not bool(m.alive[1]) and not nr.alive[1]
+    assert abs(float(m.fall_time[1]) - nr.fall_time[1]) <= 0.002
+    frames = np.asarray(tr.time[1]) > float(m.fall_time[1]) - cfg.max_flight_time + 0.01
+    assert not np.asarray(tr.contacts)[1, frames].any() and not nr.contacts[1, frames].any()  # it flew
+    assert np.abs(tq[1][:, [1, 2, 4, 5]]).max() == 300.0 and np.abs(nr.torque[1][:, [1, 2, 4, 5]]).max() == 300.0
+    np.testing.assert_array_equal(np.asarray(m.touchdowns), nr.touchdowns)
+    np.testing.assert_array_equal(np.asarray(m.steps), nr.steps)

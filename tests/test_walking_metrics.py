@@ -1,14 +1,116 @@
-"""Walking metrics that a GA cannot game: gait_metrics, and scripted episodes in MJX."""
+"""Walking metrics that a GA cannot game: gait_metrics, and scripted episodes in MJX.
+
+Episodes (0.8 s, every step recorded) of three scripted controllers on three models: the
+default (fixed 74 N m stance ankles, 300 N m motors), load-limited ankles with the
+stance-only rule off (so only the load limit can zero an unloaded ankle), unlimited motors.
+Step-counting holes are scripted event sequences in tests/test_feet.py.
+"""
 
 import dataclasses
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_biped.episode import GRAVITY, Metrics
+from mjx_biped import controllers as ctl
+from mjx_biped import disturbance
+from mjx_biped.episode import GRAVITY, EpisodeConfig, Metrics, broadcast, rollout
 from mjx_biped.gait import MIN_DISTANCE, UNITS, gait_metrics
-from mjx_biped.model import TOTAL_MASS
+from mjx_biped.model import HIP_HEIGHT, TOTAL_MASS, BipedConfig, load
+
+CFG = EpisodeConfig(duration=0.8, record_every=1)
+WEIGHT = TOTAL_MASS * GRAVITY
+LEVER = 74.0 / WEIGHT  # load mode: |tau| <= F_n * LEVER
+CROUCH = np.array([0.6, 1.2, -0.6, 0.6, 1.2, -0.6])  # thighs forward, knees bent, torso upright
+
+
+def ankle_pusher() -> ctl.Controller:
+    """Knees and hips held straight, both ankles pushed forward with 200 N m."""
+    a = ctl.pd([0, 1000, 1000], [0, 100, 100], bias=[200.0, 0, 0, 200.0, 0, 0])
+    return ctl.staged([a, a], [0.4, np.inf])
+
+
+def lifter() -> ctl.Controller:
+    """Stands 0.2 s, then lifts the right foot (thigh forward, knee bent); the right ankle is
+    pushed with 200 N m throughout, so whatever torque it gets is the ankle rule's doing."""
+    kp, kd, bias = [1000, 1000, 1000, 0, 1000, 1000], [100, 100, 100, 0, 100, 100], [0, 0, 0, 200.0, 0, 0]
+    up = np.concatenate([[0, 0, 0, 0.5, 1.0, -0.5], np.zeros(6)])
+    return ctl.staged([ctl.pd(kp, kd, bias=bias), ctl.pd(kp, kd, target=up, bias=bias)], [0.2, np.inf])
+
+
+def thrower() -> ctl.Controller:
+    """Crouch for 0.4 s, then Kp 5000 at once to straight legs: a throw, if the motors allow."""
+    crouch = ctl.pd(1000.0, 100.0, target=np.concatenate([CROUCH, np.zeros(6)]))
+    return ctl.staged([crouch, ctl.pd(5000.0, 100.0)], [0.4, np.inf])
+
+
+@pytest.fixture(scope="module")
+def runs(biped):
+    """{model: (metrics, trajectory)} for [ankle_pusher, lifter, thrower], as numpy."""
+    c, p = broadcast(ctl.stack([ankle_pusher(), lifter(), thrower()]), disturbance.none())
+    models = {"fixed": biped, "load": load(BipedConfig(ankle="load", stance_only_ankle=False)),
+              "unlimited": load(BipedConfig(motor_limit=float("inf")))}  # fmt: skip
+    return {k: jax.device_get(rollout(b, c, p, CFG)) for k, b in models.items()}
+
+
+def _ankles(tr, e):
+    """(acting |ankle torque| of step k, the normal forces its limit came from: step k - 1), (F-1, 2)."""
+    return np.abs(np.asarray(tr.torque)[e, 1:][:, [0, 3]]), np.asarray(tr.forces)[e, :-1]
+
+
+def test_double_support_ankle_torque_fixed_is_148(runs):
+    _, tr = runs["fixed"]
+    tau, _ = _ankles(tr, 0)
+    both = np.asarray(tr.contacts)[0, :-1].all(axis=1)
+    assert both.sum() > 600 and np.all(tau[both].sum(axis=1) == 148.0)
+
+
+def test_double_support_ankle_torque_load_shares_74(runs):
+    """Load mode: each ankle within its load x LEVER exactly, so both together within
+    (F_l + F_r) x LEVER. The feet's total load is the weight plus M a_z: 1.12 M g at most
+    here, while the body settles onto the contact in the first 0.15 s, and below M g after
+    (it sinks): so the total is <= 74 x 1.12 throughout and <= 74 after 0.2 s."""
+    _, tr = runs["load"]
+    tau, forces = _ankles(tr, 0)
+    assert np.all(tau <= forces * LEVER * (1 + 1e-6) + 1e-5)
+    total, load_ = tau.sum(axis=1), forces.sum(axis=1)
+    assert load_.max() <= 1.12 * WEIGHT and total.max() <= 74.0 * 1.12
+    assert total[200:].max() <= 74.0 and total[100:300].min() > 70.0  # the limit binds
+
+
+def test_an_unloaded_foot_gets_no_ankle_torque_in_load_mode(runs):
+    """The lifted right foot: in load mode ~0 in the air (<= 1 N x LEVER = 0.1 N m) and a few
+    N m while it skims off; the fixed (stance-only) rule gives a skimming foot all 74 N m."""
+    tau, forces = _ankles(runs["load"][1], 1)
+    air, skim = forces[:, 1] < 1.0, (forces[:, 1] >= 1.0) & (forces[:, 1] < 30.0)
+    assert air.sum() > 500 and tau[air, 1].max() <= 0.1 and skim.any() and tau[skim, 1].max() <= 3.0
+    tau, forces = _ankles(runs["fixed"][1], 1)
+    skim = (forces[:, 1] > 1.0) & (forces[:, 1] < 30.0)
+    assert skim.any() and np.all(tau[skim, 1] == 74.0)
+
+
+def test_a_throw_is_capped_by_motor_limits_and_ended_by_the_flight_test(runs):
+    """300 N m motors make the throw a hop of < 0.3 m; unlimited ones (6000 N m at the knees)
+    throw the body > 0.9 m up. Either way the hip rising 0.1 m above standing ends it as fallen
+    at that step."""
+    for name, rise in (("fixed", (0.1, 0.3)), ("load", (0.1, 0.3)), ("unlimited", (0.9, 10.0))):
+        m, tr = runs[name]
+        peak = np.asarray(m.torque_peak)[2]
+        assert (peak[[1, 2, 4, 5]].max() == 300.0) == (name != "unlimited"), name
+        z = np.asarray(tr.qpos)[2, :, 1]
+        assert rise[0] < z.max() < rise[1], name
+        hip = z + HIP_HEIGHT + BipedConfig.foot_radius  # the hip site: the torso origin
+        first_above = np.asarray(tr.time)[2][np.argmax(hip > CFG.max_hip_height)]
+        assert not m.alive[2] and 0 <= m.fall_time[2] - first_above <= 0.0015, name
+    assert np.asarray(runs["unlimited"][0].torque_peak)[2, 1] > 5000.0
+
+
+def test_gait_metrics_of_episodes_are_finite(runs):
+    for m, _ in runs.values():
+        g = gait_metrics(m, CFG.duration)
+        assert all(np.all(np.isfinite(np.asarray(v))) for v in g.values())
+        assert np.all(np.asarray(g["steps"]) == 0) and np.all(np.asarray(g["cost_of_transport"]) > 0)
 
 _SHAPES = {"torque_sq": (6,), "torque_peak": (6,), "contact_time": (2,), "touchdowns": (2,), "com0": (2,),
            "com": (2,), "final_state": (12,)}  # fmt: skip
