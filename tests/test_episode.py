@@ -10,6 +10,8 @@ from mjx_biped import controllers as ctl
 from mjx_biped import disturbance
 from mjx_biped.episode import EpisodeConfig, broadcast, rollout
 from mjx_biped.errors import ConfigError
+from mjx_biped.log import spec_io
+from mjx_biped.model import BipedConfig
 
 CFG = EpisodeConfig(duration=2.5)
 
@@ -113,3 +115,27 @@ def test_trajectory_is_decimated(biped):
 def test_bad_episode_input(make):
     with pytest.raises(ConfigError):
         make()
+
+
+# the [model] and [episode] of a log written before ankle modes, motor limits, force contact and flight falls
+OLD_BIPED = {"timestep": 0.001, "friction": 2.0, "foot_radius": 0.01, "ankle_limit": 74.0, "ankle_limited": False,
+             "stance_only_ankle": True, "contact_height": 0.002, "solver": "newton", "iterations": 4,
+             "ls_iterations": 8, "solref_timeconst": 0.02, "cone": "pyramidal"}  # fmt: skip
+OLD_EPISODE = {"duration": 3.0, "record_every": 0, "min_hip_height": 0.45, "max_pitch": 1.0, "min_body_height": 0.03,
+               "settle_angle": 0.01, "settle_rate": 0.05, "min_step_length": 0.05, "min_air_time": 0.02,
+               "swing_clearance": 0.02, "target_speed": 1.0, "unroll": 1}  # fmt: skip
+
+
+def test_old_logged_configs_load_as_the_old_behaviour():
+    b = spec_io.dataclass_from_dict(BipedConfig, OLD_BIPED, "spec.biped")
+    assert (b.ankle, b.ankle_limited, b.motor_limit, b.contact) == ("off", False, float("inf"), "height")
+    assert spec_io.dataclass_from_dict(BipedConfig, {**OLD_BIPED, "ankle_limited": True}, "b").ankle == "fixed"
+    e = spec_io.dataclass_from_dict(EpisodeConfig, OLD_EPISODE, "spec.objective.episode")
+    assert e.max_flight_time == float("inf") and e.max_hip_height == float("inf")
+    # a new log round-trips its own values, not the legacy ones
+    new = BipedConfig(ankle="load")
+    written = spec_io.loads(spec_io.dumps(dataclasses.asdict(new)), "spec")
+    assert spec_io.dataclass_from_dict(BipedConfig, written, "spec.biped") == new
+    e = EpisodeConfig()
+    written = spec_io.loads(spec_io.dumps(dataclasses.asdict(e)), "spec")
+    assert spec_io.dataclass_from_dict(EpisodeConfig, written, "e") == e

@@ -30,6 +30,13 @@ from mjx_biped.model import BipedConfig
 
 SPEC_FORMAT = "mjx-biped/run-spec/1"
 _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
+# Fields that logs written before them lack, with the values that reproduce how those logs
+# were simulated: unlimited motors, contact from foot height, no flight or hip-height falls.
+# (A missing `ankle` is the default "fixed", which an old `ankle_limited = false` turns "off".)
+LEGACY_DEFAULTS: dict[type, dict[str, Any]] = {
+    BipedConfig: {"motor_limit": math.inf, "contact": "height"},
+    EpisodeConfig: {"max_flight_time": math.inf, "max_hip_height": math.inf},
+}
 
 
 # ---- encoding ----
@@ -172,13 +179,15 @@ def _shape(a: np.ndarray, path: str, shape: tuple) -> None:
 
 
 def dataclass_from_dict(cls: type, value: Any, path: str) -> Any:
-    """A frozen config dataclass from an object of its fields (types from the defaults)."""
+    """A frozen config dataclass from an object of its fields (types from the defaults).
+
+    A field the object lacks takes its `LEGACY_DEFAULTS` value (an old log), else the default."""
     fields = {f.name: f.default for f in dataclasses.fields(cls)}
     d = obj(value, path)
     unknown = sorted(set(d) - set(fields))
     if unknown:
         raise ConfigError(f"{path}: unknown field(s) {unknown}; valid: {', '.join(fields)}")
-    kw = {}
+    kw = {k: v for k, v in LEGACY_DEFAULTS.get(cls, {}).items() if k not in d}
     for name, v in d.items():
         default, where = fields[name], f"{path}.{name}"
         if isinstance(default, bool):
