@@ -81,11 +81,13 @@ def to_numpy(ctrls: Controller) -> dict:
 def foot_forces(model: mujoco.MjModel, data: mujoco.MjData, foot_geoms: tuple[int, int]) -> np.ndarray:
     """Normal force (N) of each foot's floor contacts, [left, right] (`mujoco.mj_contactForce`)."""
     out, f6 = np.zeros(2), np.zeros(6)
-    for i in range(data.ncon):
-        mujoco.mj_contactForce(model, data, i, f6)
-        for k, g in enumerate(foot_geoms):
-            if g in data.contact.geom[i]:
-                out[k] += f6[0]
+    if data.ncon:
+        geoms = data.contact.geom.tolist()  # one read: each `data.contact` access builds a view
+        for i, pair in enumerate(geoms):
+            mujoco.mj_contactForce(model, data, i, f6)
+            for k, g in enumerate(foot_geoms):
+                if g in pair:
+                    out[k] += f6[0]
     return out
 
 
@@ -168,11 +170,11 @@ def rollout(
         torque[:, [0, 3]] = ankle_torques(bcfg, u, contacts, forces)
         overlap = np.clip(np.minimum(t + dt, start + length) - np.maximum(t, start), 0.0, dt)
         push = np.sum(force * overlap, axis=1) / dt
-        for b, d in enumerate(sims):
-            d.ctrl[:] = torque[b, [2, 1, 5, 4]]
-            d.xfrc_applied[:] = 0.0
-            d.xfrc_applied[calves, 4] = torque[b, [0, 3]]
-            d.xfrc_applied[torso, 0] = push[b]
+        for d, tb, pb in zip(sims, torque.tolist(), push.tolist(), strict=True):
+            d.ctrl[:] = (tb[2], tb[1], tb[5], tb[4])
+            xf = d.xfrc_applied
+            xf[:] = 0.0
+            xf[calves[0], 4], xf[calves[1], 4], xf[torso, 0] = tb[0], tb[3], pb
             mujoco.mj_step(model, d)
         qpos, qvel, site = get("qpos"), get("qvel"), get("site_xpos")
         bad = np.array([d.warning[_BADQACC].number > 0 for d in sims]) | ~np.all(np.isfinite(qpos), axis=1)
