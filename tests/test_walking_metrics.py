@@ -149,3 +149,20 @@ def test_gait_metrics_are_finite_when_nothing_happened():
     assert float(g_stood["cost_of_transport"]) == pytest.approx(5.0 / (TOTAL_MASS * GRAVITY * MIN_DISTANCE))
     assert float(g_dead["time_to_fall"]) == 0.0 and float(g_stood["time_to_fall"]) == 3.0
     assert float(g_one["step_period"]) == 0.0 and float(g_one["step_length"]) == pytest.approx(0.2)
+
+
+def test_a_real_walk_counts_every_step_on_mjx_and_native():
+    """The hand-made walker (experiments/walk_hand.toml, load-limited ankles) for 2 s: every
+    touchdown is a step, the feet alternate, and native MuJoCo counts the same."""
+    from mjx_biped import experiment, model, native
+
+    exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
+    c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
+    cfg = dataclasses.replace(exp.objective.episode, record_every=100)
+    m, _ = jax.device_get(rollout(model.load(exp.biped), c, p, cfg))
+    nr = native.rollout(model.native_model(exp.biped), exp.biped, c, p, cfg)
+    td = np.asarray(m.touchdowns)[0]
+    assert bool(m.alive[0]) and int(m.steps[0]) == td.sum() >= 2 and abs(td[0] - td[1]) <= 1
+    assert nr.steps[0] == m.steps[0] and nr.touchdowns[0].tolist() == td.tolist()
+    g = gait_metrics(m, cfg.duration)
+    assert float(g["step_length"][0]) > 0.2 and float(g["speed"][0]) > 0.2
