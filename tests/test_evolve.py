@@ -42,6 +42,9 @@ seed = 0
 generations = 4
 population = 16
 
+[model]
+motor_limit = inf  # the seed's unlimited motors, as experiments/stand_ga_pd.toml: random high-Kd PDs fall
+
 [episode]
 duration = 0.6
 

@@ -6,7 +6,8 @@ logs and `mjx-biped replay` run), checks that it reproduces the GA's score
 (`ga.reproduce`) and admits it to the hall of fame only if it does, records the history,
 reports progress, hands every champion with its re-simulation to the sinks and, every
 `log.checkpoint_every` generations and at the end, writes a checkpoint and the run's
-files. The reported result of a champion (champion.json, summary.json, `best_ever`) is its
+files. The device runs the next chunk while the host re-simulates (the generations never read
+the hall of fame). The reported result of a champion (champion.json, summary.json, `best_ever`) is its
 re-simulation; the GA's score stands beside it. Sinks get `start` once, `generation` per
 generation and `close` always (also on an error or Ctrl-C, after which a checkpoint of the
 last finished chunk is written).
@@ -227,13 +228,20 @@ def run_evolution(
         for sink in sinks:
             sink.start(exp.spec(), model.mjcf(exp.biped), exp.toml(), _metadata(exp, resumed_from, metadata))
             started.append(sink)
+        pending = None  # (chunk size, dispatch time, the chunk's outputs not yet read)
         while done < exp.generations:
-            n = min(exp.log.interval, exp.generations - done)
-            fn = compiled(n)
-            t0 = time.perf_counter()
-            new_state, stats = fn(state, context)
+            if pending is None:
+                n = min(exp.log.interval, exp.generations - done)
+                pending = (n, time.perf_counter(), compiled(n)(state, context))
+            n, t0, (new_state, stats) = pending
             stats = jax.device_get(stats)
             dt = time.perf_counter() - t0
+            # the hall of fame is the host's (Engine host_hall_of_fame): the generations never read
+            # it, so the device starts the next chunk now and runs it while the host re-simulates
+            # this chunk's champions below
+            new_state = new_state.replace(hall_of_fame=state.hall_of_fame)
+            n_next = min(exp.log.interval, exp.generations - done - n)
+            pending = (n_next, time.perf_counter(), compiled(n_next)(new_state, context)) if n_next > 0 else None
             t1 = time.perf_counter()
             controllers, resims, rep, new_state = reproduce_chunk(exp, resim, stats, new_state)
             timing["resim_s"] += time.perf_counter() - t1

@@ -73,7 +73,7 @@ def _dataclass(cfg: Any) -> dict:
 
 def controller_to_dict(c: Controller) -> dict:
     arrays = {k: np.asarray(getattr(c, k), np.float32) for k in ("K", "target", "bias", "duration", "ramp")}
-    return {"switch": c.switch, "loop_to": int(c.loop_to), **arrays}
+    return {"switch": c.switch, "loop_to": int(c.loop_to), "switch_foot": list(c.switch_foot), **arrays}
 
 
 def push_to_dict(p: Push) -> dict:
@@ -205,7 +205,8 @@ def dataclass_from_dict(cls: type, value: Any, path: str) -> Any:
 
 
 def controller_from_dict(value: Any, path: str = "controller") -> Controller:
-    d = obj(value, path, ("switch", "loop_to", "K", "target", "bias", "duration", "ramp"))
+    d = {"switch_foot": [], **obj(value, path)}  # logs before switch_foot: either foot everywhere
+    obj(d, path, ("switch", "loop_to", "switch_foot", "K", "target", "bias", "duration", "ramp"))
     K = array(d["K"], f"{path}.K", 3)
     n = K.shape[0]
     if n < 1:
@@ -218,9 +219,14 @@ def controller_from_dict(value: Any, path: str = "controller") -> Controller:
     _shape(duration, f"{path}.duration", (n,))
     _shape(ramp, f"{path}.ramp", (n,))
     switch, loop_to = string(d["switch"], f"{path}.switch"), integer(d["loop_to"], f"{path}.loop_to")
+    if not isinstance(d["switch_foot"], list):
+        raise _err(f"{path}.switch_foot", "expected an array", d["switch_foot"])
+    feet = tuple(integer(f, f"{path}.switch_foot[{i}]") for i, f in enumerate(d["switch_foot"]))
+    if len(feet) not in (0, n) or not all(f in (-1, 0, 1) for f in feet):
+        raise _err(f"{path}.switch_foot", f"expected [] or {n} of -1, 0, 1", d["switch_foot"])
     try:
         stages = [ctl.linear(K[i], target[i], bias[i]) for i in range(n)]
-        return ctl.staged(stages, duration, ramp, switch, loop_to)
+        return ctl.staged(stages, duration, ramp, switch, loop_to).replace(switch_foot=feet)
     except BipedError as e:
         raise ConfigError(f"{path}: {e}") from None
 
