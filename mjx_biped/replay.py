@@ -120,9 +120,11 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
         bad += [k for k, v in terms.items() if k in logged_terms and not _equal(float(v), logged_terms[k])]
         checks.append(Check("terms", not bad, f"differ: {bad}" if bad else "equal"))
         logged_m, fields = s["metrics"], type(m).__dataclass_fields__
-        bad = sorted(set(fields) ^ set(logged_m))
+        bad = sorted(set(logged_m) - set(fields))  # a logged metric this code no longer has
         bad += [k for k in fields if k in logged_m and not _same(getattr(m, k), _metric(logged_m[k], getattr(m, k)))]
-        checks.append(Check("metrics", not bad, f"differ: {bad}" if bad else "equal"))
+        newer = sorted(set(fields) - set(logged_m))  # metrics added after the log was written: nothing to compare
+        note = f"; not in the log (written before them): {newer}" if newer else ""
+        checks.append(Check("metrics", not bad, (f"differ: {bad}" if bad else "equal") + note))
         checks.append(_gait_check(gait, s.get("gait")))
         bad = [f"s{e}.{k}" for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)) for k in TRAJECTORY_FIELDS
                if not _same(a[k], b[k])]  # fmt: skip
@@ -135,8 +137,8 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
 
 def _gait_check(gait: dict[str, list[float]], logged) -> Check:
     """The replayed gait metrics against the logged ones, bit for bit (float32 values in JSON)."""
-    if logged is None:
-        return Check("gait", False, "the log has no gait metrics (written before them)")
+    if logged is None:  # a log written before gait metrics: they derive from the metrics checked above
+        return Check("gait", True, "not in the log (written before them)")
     bad = sorted(set(gait) ^ set(logged))
     bad += [k for k, v in gait.items() if k in logged and not _same(np.float32(v), np.asarray(logged[k], np.float32))]
     return Check("gait", not bad, f"differ: {bad}" if bad else "equal")
