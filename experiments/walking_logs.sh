@@ -6,6 +6,7 @@
 # 20 ms keep the logs small. Gait champions (and the hand walker) are also checked at 20 s
 # under 10 N s pushes at 16 phases of a step, each forward and backward (33 scenarios).
 #   bash experiments/walking_logs.sh [exp ...]      (default: every walking run present)
+# SUFFIX=_cpu takes the champions of experiments/walking_cpu.sh (results/runs/<exp>_cpu).
 set -euo pipefail
 ROOT=results/walking
 mkdir -p "$ROOT"
@@ -29,11 +30,11 @@ for i in $(seq 0 15); do
 done
 PUSHES+="]"
 for exp in $EXPS; do
-  champ=results/runs/$exp/champion.json
+  champ=results/runs/$exp${SUFFIX:-}/champion.json
   [[ -f $champ ]] || { echo "skip $exp: no $champ"; continue; }
-  champion "$exp" "$champ" "$exp"
+  champion "$exp" "$champ" "$exp${SUFFIX:-}"
   if [[ $exp == walk_gait_* ]]; then
-    champion "$exp" "$champ" "${exp}_20s_pushes" episode.duration=20.0 "disturbance.scenarios=$PUSHES" \
+    champion "$exp" "$champ" "${exp}${SUFFIX:-}_20s_pushes" episode.duration=20.0 "disturbance.scenarios=$PUSHES" \
       'fitness.aggregate="min"'
   fi
 done
