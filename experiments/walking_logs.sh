@@ -3,7 +3,7 @@
 # For a finished GA run folder results/runs/<exp>, a one-generation run of the same experiment
 # whose every genome is that run's champion (champion.json, init_scale 0): `evolve` writes
 # its log like any run's, and `mjx-biped replay` reproduces every number in it. Frames every
-# 20 ms keep the logs small. Gait champions (and the hand walker) are also checked at 20 s
+# 20 ms (50 ms for the 20 s push tests) keep the logs small. Gait champions (and the hand walker) are also checked at 20 s
 # under 10 N s pushes at 16 phases of a step, each forward and backward (33 scenarios).
 #   bash experiments/walking_logs.sh [exp ...]      (default: every walking run present)
 # SUFFIX=_cpu takes the champions of experiments/walking_cpu.sh (results/runs/<exp>_cpu).
@@ -14,7 +14,8 @@ EXPS=${*:-"walk_ga_staged_linear walk_ga_staged_linear_speed walk_ga_staged_pd w
 sets() { for a in "$@"; do printf -- '--set\0%s\0' "$a"; done; }  # each override after its own --set
 evolve() {  # experiment file, out name, overrides ...
   local file=$1 name=$2; shift 2
-  sets "run.name=\"$name\"" log.record_every=20 "$@" | xargs -0 mjx-biped evolve "$file" --overwrite --out "$ROOT/$name"
+  sets "run.name=\"$name\"" log.record_every=20 "$@" |
+    xargs -0 mjx-biped evolve "$file" --overwrite --out "$ROOT/$name" --scene-scenarios 2
   rm -rf "$ROOT/$name/checkpoints"
 }
 champion() {  # exp, champion.json, out name, overrides ...
@@ -35,10 +36,11 @@ for exp in $EXPS; do
   champion "$exp" "$champ" "$exp${SUFFIX:-}"
   if [[ $exp == walk_gait_* ]]; then
     champion "$exp" "$champ" "${exp}${SUFFIX:-}_20s_pushes" episode.duration=20.0 "disturbance.scenarios=$PUSHES" \
-      'fitness.aggregate="min"'
+      'fitness.aggregate="min"' log.record_every=50
   fi
 done
 if [[ -z ${*:-} ]]; then  # the hand-made walker: its own experiments, and the same 20 s push test
   evolve experiments/walk_hand.toml walk_hand
-  evolve experiments/walk_hand_20s.toml walk_hand_20s_pushes "disturbance.scenarios=$PUSHES" 'fitness.aggregate="min"'
+  evolve experiments/walk_hand_20s.toml walk_hand_20s_pushes "disturbance.scenarios=$PUSHES" 'fitness.aggregate="min"' \
+    log.record_every=50
 fi
