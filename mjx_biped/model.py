@@ -9,6 +9,7 @@ Hip and knee motors are limited to +-motor_limit N m through their ctrlrange.
 from __future__ import annotations
 
 import dataclasses
+import weakref
 
 import mujoco
 import numpy as np
@@ -175,9 +176,21 @@ class Biped:
     foot_geoms: tuple[int, int] = static_field(default=(0, 0))
 
 
+# the MJCF text each `native_model` was compiled from, for `source_mjcf`
+_SOURCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def native_model(cfg: BipedConfig = BipedConfig(), xml: str | None = None) -> mujoco.MjModel:
     """The native MuJoCo model, built from `xml` (e.g. a logged MJCF) or from `cfg`."""
-    return mujoco.MjModel.from_xml_string(xml if xml is not None else mjcf(cfg))
+    text = xml if xml is not None else mjcf(cfg)
+    m = mujoco.MjModel.from_xml_string(text)
+    _SOURCES[m] = text
+    return m
+
+
+def source_mjcf(m: mujoco.MjModel) -> str | None:
+    """The MJCF text `native_model` compiled `m` from; None for a model built otherwise."""
+    return _SOURCES.get(m)
 
 
 def site_ids(m: mujoco.MjModel) -> dict[str, int]:

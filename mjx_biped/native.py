@@ -1,11 +1,14 @@
-"""The CPU peer: the same controllers on native MuJoCo (numpy, one MjData per simulation).
+"""The CPU peer: the same controllers on native MuJoCo (numpy, `mujoco.batch` on all cores).
 
 A numpy mirror of `controllers.act`, `coords` (motor and ankle limits, contact from the
 feet's normal forces), `feet` (the same `feet.events`) and the fall tests, so MJX results
 can be checked against native MuJoCo on the same MJCF. Native MuJoCo silently resets a
 diverged simulation (warning BADQACC): we read `warning` and count that as diverged and
-fallen. Each simulation is its own MjData, stepped in turn (`mujoco.batch` cannot expose
-the constraint forces the contact and ankle rules need): correctness over speed.
+fallen. The simulations run on one `mujoco.batch.Batch` (`nthread` threads, 0: all CPUs),
+which cannot expose constraint forces; each foot's contact normal force comes instead from a
+touch sensor on a site around its sphere, added by `with_touch` to the model's MJCF for this
+peer only (sensors leave the dynamics alone; the sum equals `foot_forces`, whose
+mj_contactForce normal sum tests/test_native.py checks it against bit for bit).
 """
 
 from __future__ import annotations
@@ -14,19 +17,25 @@ import dataclasses
 
 import jax
 import mujoco
+import mujoco.batch
 import numpy as np
 
 from mjx_biped import feet
 from mjx_biped.controllers import Controller
 from mjx_biped.disturbance import Push
 from mjx_biped.episode import EpisodeConfig
-from mjx_biped.model import BipedConfig, foot_geom_ids, site_ids
+from mjx_biped.errors import ConfigError
+from mjx_biped.model import BipedConfig, site_ids, source_mjcf
 
 _SEED = np.array(
     [[0, 0, 1, 1, 1, 0, 0], [0, 0, 0, 0, 1, 0, 0], [0, 0, 0, 1, 0, 0, 0],
      [0, 0, 1, 0, 0, 1, 1], [0, 0, 0, 0, 0, 0, 1], [0, 0, 0, 0, 0, 1, 0]], dtype=np.float64,
 )  # fmt: skip
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+TOUCH = ("touch_l", "touch_r")  # the sites and sensors `with_touch` adds, [left, right]
+_TOUCH_SCALE = 3.0  # site radius / foot radius: holds the contact point (within a radius of the centre)
+# model fields the rebuilt model must share with the given one (sites and sensors aside)
+_PHYSICS = ("body_", "jnt_", "dof_", "geom_", "pair_", "actuator_", "qpos0", "qpos_spring")
 
 
 @dataclasses.dataclass
@@ -100,8 +109,61 @@ def ankle_torques(bcfg: BipedConfig, u: np.ndarray, contacts: np.ndarray, forces
     return np.where(contacts, tau, 0.0) if bcfg.stance_only_ankle else tau
 
 
+def _physics_differs(a: mujoco.MjModel, b: mujoco.MjModel) -> str | None:
+    """The first field of the dynamics (options, bodies, joints, geoms, pairs, actuators) where
+    `a` and `b` differ, or None."""
+    for k in dir(a.opt):
+        if not k.startswith("_") and not np.array_equal(getattr(a.opt, k), getattr(b.opt, k)):
+            return f"opt.{k}"
+    for k in dir(a):
+        if k.startswith(_PHYSICS) and isinstance(getattr(a, k), np.ndarray):
+            if not np.array_equal(getattr(a, k), getattr(b, k)):
+                return k
+    return None
+
+
+def with_touch(model: mujoco.MjModel | str) -> tuple[mujoco.MjModel, np.ndarray]:
+    """The model with a touch sensor per foot, and the sensors' `sensordata` indices [l, r].
+
+    `model`: MJCF text, or a model with those sensors (returned as is), or one built by
+    `model.native_model` (its MJCF text is recompiled with them, and must give the same
+    dynamics). Each site `touch_<side>` sits on `foot_<side>`'s body at the sphere's centre,
+    `_TOUCH_SCALE` radii wide; only that body's contacts (the foot's) count."""
+    if isinstance(model, mujoco.MjModel) and all(
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, n) >= 0 for n in TOUCH
+    ):
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, n) for n in TOUCH]
+        if any(model.sensor_type[i] != mujoco.mjtSensor.mjSENS_TOUCH for i in ids):
+            raise ConfigError(f"native: sensors {TOUCH} must be touch sensors")
+        return model, model.sensor_adr[ids]
+    xml = model if isinstance(model, str) else source_mjcf(model)
+    if xml is None:
+        raise ConfigError(
+            "native: the peer reads the feet's contact forces from touch sensors, so it needs the "
+            "model's MJCF: pass a model from model.native_model(cfg, xml), the MJCF text, or a model "
+            f"with touch sensors named {TOUCH}"
+        )
+    try:
+        spec = mujoco.MjSpec.from_string(xml)
+        for side, name in zip("lr", TOUCH, strict=True):
+            foot = spec.geom(f"foot_{side}")
+            if foot is None or foot.type != mujoco.mjtGeom.mjGEOM_SPHERE:
+                raise ConfigError(f"native: the MJCF has no sphere geom foot_{side} for touch sensor {name}")
+            foot.parent.add_site(name=name, pos=foot.pos, size=[_TOUCH_SCALE * foot.size[0], 0, 0])
+            spec.add_sensor(name=name, type=mujoco.mjtSensor.mjSENS_TOUCH, objtype=mujoco.mjtObj.mjOBJ_SITE,
+                            objname=name)  # fmt: skip
+        touched = spec.compile()
+    except ValueError as e:  # MjSpec's parse and compile errors
+        if isinstance(e, ConfigError):
+            raise
+        raise ConfigError(f"native: could not add touch sensors {TOUCH} to the MJCF: {e}") from e
+    if isinstance(model, mujoco.MjModel) and (field := _physics_differs(model, touched)) is not None:
+        raise ConfigError(f"native: the model's {field} differs from its MJCF text (edited after compiling?)")
+    return touched, touched.sensor_adr[[mujoco.mj_name2id(touched, mujoco.mjtObj.mjOBJ_SENSOR, n) for n in TOUCH]]
+
+
 def rollout(
-    model: mujoco.MjModel,
+    model: mujoco.MjModel | str,
     bcfg: BipedConfig,
     ctrls: Controller,
     pushes: Push,
@@ -111,43 +173,42 @@ def rollout(
 ) -> NativeResult:
     """Run B episodes on native MuJoCo; controllers/pushes batched as for `episode.rollout`.
 
-    `nthread` is accepted for callers of the `mujoco.batch` version and ignored."""
-    del nthread
+    `model`: as for `with_touch`; `nthread`: the batch's threads (0: all CPUs). Results do not
+    depend on it (`mujoco.batch` is bit-identical to one MjData per simulation)."""
+    model, touch = with_touch(model)
     c = to_numpy(ctrls)
     B = c["K"].shape[0]
     force, start, length = (
         np.asarray(getattr(pushes, k), np.float64).reshape(B, -1) for k in ("force", "start", "length")
     )
-    sims = [mujoco.MjData(model) for _ in range(B)]
-    for b, d in enumerate(sims):
-        if qpos0 is not None:
-            d.qpos[:] = np.asarray(qpos0)[b] if np.ndim(qpos0) == 2 else qpos0
-        mujoco.mj_forward(model, d)
+    sim = mujoco.batch.Batch(model, nsim=B, nthread=nthread)
+    qpos, qvel, ctrl_in = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl")
+    xfrc, site, sensors = sim.bind("xfrc_applied"), sim.bind("site_xpos"), sim.bind("sensordata")
+    if qpos0 is not None:
+        qpos[:] = qpos0
+    sim.forward()
     s = site_ids(model)
     ankles, knees = [s["ankle_l"], s["ankle_r"]], [s["knee_l"], s["knee_r"]]
-    geoms = foot_geom_ids(model)
     torso = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
     calves = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("calf_l", "calf_r")]
     dt = model.opt.timestep
     n = cfg.n_steps(dt)
-    get = lambda name: np.stack([getattr(d, name) for d in sims])  # noqa: E731
 
-    def on_ground():
-        forces = np.stack([foot_forces(model, d, geoms) for d in sims])
+    def on_ground():  # after a step: the forces and kinematics of the state before it, as mj_step
+        forces = sensors[:, touch]
         if bcfg.contact == "height":
-            return forces, get("site_xpos")[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
+            return forces, site[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
         return forces, forces > bcfg.contact_force
 
-    qpos, qvel = get("qpos"), get("qvel")
     stage = np.zeros(B, np.int64)
     t0 = np.zeros(B)
-    q_start = (qpos @ _SEED.T).copy()
+    q_start = qpos @ _SEED.T
     alive, diverged = np.ones(B, bool), np.zeros(B, bool)
     fall = np.full(B, cfg.duration)
     steps, touchdowns = np.zeros(B, np.int64), np.zeros((B, 2), np.int64)
     forces, contacts = on_ground()
     prev = contacts
-    fs = feet.initial(get("site_xpos")[:, ankles, 0])
+    fs = feet.initial(site[:, ankles, 0])
     flight = np.zeros(B, np.int64)
     air_steps = feet.min_air_steps(cfg.min_air_time, dt)
     max_flight = cfg.max_flight_steps(dt)
@@ -162,22 +223,18 @@ def rollout(
     for i in range(n):
         t = i * dt
         x = np.concatenate([qpos @ _SEED.T, qvel @ _SEED.T], axis=1)
-        feet_x = get("site_xpos")[:, ankles, 0]
-        touchdown, stepped, fs = feet.events(fs, prev, contacts, feet_x, air_steps, cfg.min_step_length)
+        touchdown, stepped, fs = feet.events(fs, prev, contacts, site[:, ankles, 0], air_steps, cfg.min_step_length)
         u, stage, t0, q_start = act(c, stage, t0, q_start, x, t, touchdown)
         torque = u.copy()
         torque[:, [1, 2, 4, 5]] = np.clip(u[:, [1, 2, 4, 5]], -bcfg.motor_limit, bcfg.motor_limit)
         torque[:, [0, 3]] = ankle_torques(bcfg, u, contacts, forces)
         overlap = np.clip(np.minimum(t + dt, start + length) - np.maximum(t, start), 0.0, dt)
-        push = np.sum(force * overlap, axis=1) / dt
-        for d, tb, pb in zip(sims, torque.tolist(), push.tolist(), strict=True):
-            d.ctrl[:] = (tb[2], tb[1], tb[5], tb[4])
-            xf = d.xfrc_applied
-            xf[:] = 0.0
-            xf[calves[0], 4], xf[calves[1], 4], xf[torso, 0] = tb[0], tb[3], pb
-            mujoco.mj_step(model, d)
-        qpos, qvel, site = get("qpos"), get("qvel"), get("site_xpos")
-        bad = np.array([d.warning[_BADQACC].number > 0 for d in sims]) | ~np.all(np.isfinite(qpos), axis=1)
+        ctrl_in[:] = torque[:, [2, 1, 5, 4]]
+        xfrc[:] = 0.0
+        xfrc[:, calves, 4] = torque[:, [0, 3]]
+        xfrc[:, torso, 0] = np.sum(force * overlap, axis=1) / dt
+        sim.step()
+        bad = (sim.warning[:, _BADQACC, 1] > 0) | ~np.all(np.isfinite(qpos), axis=1)
         prev = contacts
         forces, contacts = on_ground()
         flight = np.where(np.any(contacts, axis=1), 0, flight + 1)
