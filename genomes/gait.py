@@ -12,9 +12,10 @@ In both phases (SIMBICON-style, every term linear in the seed state):
   knees       PD to their phase targets;  stance ankle  PD on the calf plus the phase's bias
 The other leg's step is the same with left and right swapped. Stage 0 is a launch (the first
 lift, with its own duration and stance-ankle bias); a stage ends early only when its swing
-foot lands (`Controller.switch_foot`). Option `steps`: 0 walks on (the 4 stages
-of a left and a right step cycle), N > 0 takes N steps, brings the rear foot beside the front
-one (a lift, then a swing to a vertical thigh) and stands (the seed's manual PD).
+foot lands (`Controller.switch_foot`). Option `steps`: 0 walks on (the 4 stages of a left and
+a right step cycle); N >= 2 takes N steps and then holds the pose of the last landing with
+the seed's manual PD gains (Kp 1000, Kd 100): a rigid double stance, feet apart, that stops
+the body and stands.
 Genes: 8 gains, 2 feedback, 2 launch, 2 x 7 per phase = 26.
 """
 
@@ -137,17 +138,14 @@ class GaitEncoder(LayoutEncoder):
         gains, fb, launch, phases = p["gains"], p["feedback"], p["launch"], p["phases"]
         lift, swing = phases[0], phases[1]
         launch_phase = lift.at[0].set(launch[0]).at[6].set(launch[1])
-        close_phase = swing.at[3].set(0.0)  # the rear foot comes beside the stance foot
-        no_fb = jnp.zeros_like(fb)
         left = {
             "launch": left_stance_law(gains, fb, launch_phase),
             "lift": left_stance_law(gains, fb, lift),
             "swing": left_stance_law(gains, fb, swing),
-            "close": left_stance_law(gains, no_fb, close_phase),
         }
         right = {k: mirror(*v) for k, v in left.items()}
-        dur = {"launch": launch[0], "lift": lift[0], "swing": swing[0], "close": swing[0]}
-        frac = {"launch": lift[1], "lift": lift[1], "swing": swing[1], "close": swing[1]}
+        dur = {"launch": launch[0], "lift": lift[0], "swing": swing[0]}
+        frac = {"launch": lift[1], "lift": lift[1], "swing": swing[1]}
         # (law, phase) per stage: the launch and first swing are the left leg's stance
         seq = [(left, "launch"), (left, "swing")]
         if self.steps == 0:
