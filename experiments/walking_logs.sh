@@ -5,7 +5,7 @@
 # its log like any run's, and `mjx-biped replay` reproduces every number in it. Frames every
 # 20 ms (50 ms for the 20 s push tests) keep the logs small. Gait champions (and the hand walker) are also checked at 20 s
 # under 10 N s pushes at 16 phases of a step, each forward and backward (33 scenarios).
-#   bash experiments/walking_logs.sh [exp ...]      (default: every walking run present)
+#   bash experiments/walking_logs.sh [exp ... | hand]  (default: every walking run present, and hand)
 # SUFFIX=_cpu takes the champions of experiments/walking_cpu.sh (results/runs/<exp>_cpu).
 set -euo pipefail
 ROOT=results/walking
@@ -31,6 +31,7 @@ for i in $(seq 0 15); do
 done
 PUSHES+="]"
 for exp in $EXPS; do
+  [[ $exp == hand ]] && continue
   champ=results/runs/$exp${SUFFIX:-}/champion.json
   [[ -f $champ ]] || { echo "skip $exp: no $champ"; continue; }
   champion "$exp" "$champ" "$exp${SUFFIX:-}"
@@ -39,7 +40,7 @@ for exp in $EXPS; do
       'fitness.aggregate="min"' log.record_every=50
   fi
 done
-if [[ -z ${*:-} ]]; then  # the hand-made walker: its own experiments, and the same 20 s push test
+if [[ -z ${*:-} || " $* " == *" hand "* ]]; then  # the hand-made walker: its own experiments, and the same 20 s push test
   evolve experiments/walk_hand.toml walk_hand
   evolve experiments/walk_hand_20s.toml walk_hand_20s_pushes "disturbance.scenarios=$PUSHES" 'fitness.aggregate="min"' \
     log.record_every=50

@@ -87,14 +87,16 @@ def ankle_torques(
 ) -> jnp.ndarray:
     """The ankle torques [left, right] that actually act: clipped, and zero in swing.
 
-    "load" mode limits each to forces * ankle_lever; forces None takes each foot as carrying
-    the whole weight (the fixed limit; what the linearisation about standing uses)."""
+    "load" mode limits each to min(forces * ankle_lever, ankle_limit): the foot's support
+    polygon under its load, and never more than the fully loaded foot's 74 N m (a landing's
+    force spike of several kN must not buy an 800 N m ankle: a GA stomped for it). forces
+    None takes each foot as carrying the whole weight (what the linearisation uses)."""
     cfg = biped.config
     tau = u[jnp.array([0, 3])]
     if cfg.ankle == "fixed" or (cfg.ankle == "load" and forces is None):
         tau = jnp.clip(tau, -cfg.ankle_limit, cfg.ankle_limit)
     elif cfg.ankle == "load":
-        limit = jnp.maximum(forces, 0.0) * cfg.ankle_lever
+        limit = jnp.minimum(jnp.maximum(forces, 0.0) * cfg.ankle_lever, cfg.ankle_limit)
         tau = jnp.clip(tau, -limit, limit)
     if cfg.stance_only_ankle:
         tau = jnp.where(contacts, tau, 0.0)

@@ -104,7 +104,9 @@ def ankle_torques(bcfg: BipedConfig, u: np.ndarray, contacts: np.ndarray, forces
     """(B, 2) acting ankle torques, as `coords.ankle_torques`."""
     tau = u[:, [0, 3]]
     if bcfg.ankle != "off":
-        limit = bcfg.ankle_limit if bcfg.ankle == "fixed" else np.maximum(forces, 0.0) * bcfg.ankle_lever
+        limit = bcfg.ankle_limit
+        if bcfg.ankle == "load":
+            limit = np.minimum(np.maximum(forces, 0.0) * bcfg.ankle_lever, bcfg.ankle_limit)
         tau = np.clip(tau, -limit, limit)
     return np.where(contacts, tau, 0.0) if bcfg.stance_only_ankle else tau
 

@@ -63,6 +63,8 @@ def test_hand_walker_takes_ten_steps_and_stands(load_biped):
     assert g["distance"] > 10 * 0.3 and g["step_length"] > 0.3
     assert np.all(np.abs(m.final_state[6:]) < 0.05)  # standing still at the end
     assert np.all(m.torque_peak[[1, 2, 4, 5]] <= 300.0 + 1e-3)
+    # its landings load a foot with up to ~1.3 M g: the ankle still gets no more than 74 N m
+    assert np.all(m.torque_peak[[0, 3]] <= 74.0 + 1e-3)
 
 
 def test_hand_walker_walks_on_for_20_s(load_biped):

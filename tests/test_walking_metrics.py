@@ -74,6 +74,7 @@ def test_double_support_ankle_torque_load_shares_74(runs):
     _, tr = runs["load"]
     tau, forces = _ankles(tr, 0)
     assert np.all(tau <= forces * LEVER * (1 + 1e-6) + 1e-5)
+    assert np.all(tau <= 74.0)  # and never more than a fully loaded foot (a landing spike buys nothing)
     total, load_ = tau.sum(axis=1), forces.sum(axis=1)
     assert load_.max() <= 1.12 * WEIGHT and total.max() <= 74.0 * 1.12
     assert total[200:].max() <= 74.0 and total[100:300].min() > 70.0  # the limit binds
