@@ -159,7 +159,9 @@ def test_a_real_walk_counts_every_step_on_mjx_and_native():
 
     exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
     c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
-    cfg = dataclasses.replace(exp.objective.episode, record_every=100)
+    # no trajectory (the metrics are all it checks): the full suite's process aborted in XLA's
+    # CPU compiler on this 21-stage controller's recording program (twice; alone it compiled)
+    cfg = exp.objective.episode
     m, _ = jax.device_get(rollout(model.load(exp.biped), c, p, cfg))
     nr = native.rollout(model.native_model(exp.biped), exp.biped, c, p, cfg)
     td = np.asarray(m.touchdowns)[0]
