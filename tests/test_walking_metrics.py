@@ -152,20 +152,40 @@ def test_gait_metrics_are_finite_when_nothing_happened():
     assert float(g_one["step_period"]) == 0.0 and float(g_one["step_length"]) == pytest.approx(0.2)
 
 
+_WALK_MJX = """
+import json, jax, jax.numpy as jnp, numpy as np
+from mjx_biped import controllers as ctl, disturbance, experiment, model
+from mjx_biped.episode import broadcast, rollout
+from mjx_biped.gait import gait_metrics
+exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
+c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
+m, _ = jax.device_get(rollout(model.load(exp.biped), c, p, exp.objective.episode))
+g = gait_metrics(m, exp.objective.episode.duration)
+print(json.dumps([bool(m.alive[0]), int(m.steps[0]), np.asarray(m.touchdowns)[0].tolist(),
+                  float(g["step_length"][0]), float(g["speed"][0])]))
+"""
+
+
 def test_a_real_walk_counts_every_step_on_mjx_and_native():
     """The hand-made walker (experiments/walk_hand.toml, load-limited ankles) for 2 s: every
-    touchdown is a step, the feet alternate, and native MuJoCo counts the same."""
+    touchdown is a step, the feet alternate, and native MuJoCo counts the same.
+
+    The MJX half runs in a fresh process: late in the full suite, XLA's CPU compiler aborted
+    compiling this rollout (three runs; it compiles alone), a crash not yet understood."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
     from mjx_biped import experiment, model, native
 
-    exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "-c", _WALK_MJX], cwd=root, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr[-2000:]
+    alive, steps, td, step_length, speed = json.loads(out.stdout.strip().splitlines()[-1])
+    assert alive and steps == sum(td) >= 2 and abs(td[0] - td[1]) <= 1
+    assert step_length > 0.2 and speed > 0.2
+    exp = experiment.load(root / "experiments" / "walk_hand.toml", ["episode.duration=2.0"])
     c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
-    # no trajectory (the metrics are all it checks): the full suite's process aborted in XLA's
-    # CPU compiler on this 21-stage controller's recording program (twice; alone it compiled)
-    cfg = exp.objective.episode
-    m, _ = jax.device_get(rollout(model.load(exp.biped), c, p, cfg))
-    nr = native.rollout(model.native_model(exp.biped), exp.biped, c, p, cfg)
-    td = np.asarray(m.touchdowns)[0]
-    assert bool(m.alive[0]) and int(m.steps[0]) == td.sum() >= 2 and abs(td[0] - td[1]) <= 1
-    assert nr.steps[0] == m.steps[0] and nr.touchdowns[0].tolist() == td.tolist()
-    g = gait_metrics(m, cfg.duration)
-    assert float(g["step_length"][0]) > 0.2 and float(g["speed"][0]) > 0.2
+    nr = native.rollout(model.native_model(exp.biped), exp.biped, c, p, exp.objective.episode)
+    assert nr.steps[0] == steps and nr.touchdowns[0].tolist() == td
