@@ -28,7 +28,7 @@ from mjx_biped.ga.reproduce import reproduces, tolerance
 from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
-from mjx_biped.log.writer import code_digest, package_versions
+from mjx_biped.provenance import code_digest, package_versions
 
 BACKENDS = ("mjx", "native")
 # float32 MJX against float64 native MuJoCo, frames where both are standing

@@ -32,7 +32,7 @@ from mjx_biped.episode import EpisodeConfig
 from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.log import ChampionLogger, frames, layout, read_log, schema_check, spec_io
 from mjx_biped.log.resim import Resimulator
-from mjx_biped.log.writer import code_digest
+from mjx_biped.provenance import code_digest
 
 RECORD_DT = 0.01
 GENE_NAMES = ("kp_ankle", "kp_knee", "kp_hip", "kd_ankle", "kd_knee", "kd_hip")

@@ -20,12 +20,8 @@ and of the re-simulated episodes (`frames.gait_dict`).
 
 from __future__ import annotations
 
-import hashlib
-import importlib
-import importlib.metadata
 import json
 import os
-import platform
 from pathlib import Path
 
 import jax
@@ -41,33 +37,7 @@ from mjx_biped.log import frames, layout
 from mjx_biped.log.reader import RunLog, read_log
 from mjx_biped.log.resim import Resim, Resimulator, controller_json
 from mjx_biped.log.spec_io import dumps, jsonable, loads, number, spec_to_dict
-
-_VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "mcap", "mjx-biped")
-
-
-# the modules a champion's episodes and fitness are computed by: their source, hashed,
-# tells replay whether a mismatch may come from changed code rather than a damaged log
-_SIM_MODULES = ("mjx_biped.model", "mjx_biped.coords", "mjx_biped.controllers", "mjx_biped.disturbance",
-                "mjx_biped.feet", "mjx_biped.episode", "mjx_biped.evaluate", "fitness.base")  # fmt: skip
-
-
-def code_digest(fitness_module: str) -> str:
-    """sha256 (first 16 hex digits) of the simulation modules' and the fitness module's source."""
-    h = hashlib.sha256()
-    for name in (*_SIM_MODULES, fitness_module):
-        h.update(name.encode())
-        h.update(Path(importlib.import_module(name).__file__).read_bytes())
-    return h.hexdigest()[:16]
-
-
-def package_versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for name in _VERSIONS:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = "not installed"
-    return out
+from mjx_biped.provenance import code_digest, package_versions
 
 
 class ChampionLogger(GenerationSink):
