@@ -1,7 +1,10 @@
-"""PNG plots from a champions log: fitness per generation, a champion's joint angles and torques."""
+"""PNG plots from a run: fitness per generation (from its champions log, or from history.csv
+for a --no-mcap run), a champion's joint angles and torques. Every PNG is tagged as ours
+(`made_here`), so that `mjx-biped plot` replaces its own files and no one else's."""
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import tempfile
@@ -21,6 +24,9 @@ _SEED_FROM_QPOS = np.array(
 )  # fmt: skip
 MEAN_KEYS = ("fitness_mean", "mean")  # population mean in ChampionRecord.stats, as evolve names it
 STD_KEYS = ("fitness_std", "std")
+SOFTWARE = "mjx-biped plot"  # the PNG tag (tEXt Software) of the plots this module draws
+HISTORY_COLUMNS = {"generation": "generation", "best": "fitness_best", "best_ever": "best_ever",
+                   "resim": "fitness_resim", "mean": "fitness_mean", "std": "fitness_std"}  # fmt: skip
 
 
 def _pyplot():
@@ -40,12 +46,23 @@ def _save(fig, out: str | os.PathLike) -> None:
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".png")
     os.close(fd)
     try:
-        fig.savefig(tmp, dpi=100)
+        fig.savefig(tmp, dpi=100, metadata={"Software": SOFTWARE})
         os.chmod(tmp, 0o644)  # mkstemp makes it private; a video or plot is for sharing
         os.replace(tmp, out)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def made_here(path: str | os.PathLike) -> bool:
+    """Whether the PNG at `path` is one this module drew (its Software tag); False if unreadable."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            return im.format == "PNG" and im.info.get("Software") == SOFTWARE
+    except (OSError, ValueError):
+        return False
 
 
 def _num(v) -> float:
@@ -70,24 +87,52 @@ def fitness_series(log: RunLog) -> dict[str, np.ndarray]:
     }
 
 
+def history_series(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """The same series as `fitness_series`, from a run's history.csv (fitness_resim: nan if absent)."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ConfigError(f"plot: {path}: cannot read ({e})") from None
+    header = rows[0].keys() if rows else []
+    need = [c for k, c in HISTORY_COLUMNS.items() if k != "resim" and c not in header]
+    if not rows or need:
+        raise ConfigError(f"plot: {path}: " + (f"missing column(s) {need}" if rows else "no generation"))
+    out = {}
+    for key, col in HISTORY_COLUMNS.items():
+        try:
+            out[key] = np.array([float(r[col]) if col in r else math.nan for r in rows])
+        except (TypeError, ValueError):
+            raise ConfigError(f"plot: {path}: column {col!r}: not a number in some row") from None
+    out["generation"] = out["generation"].astype(np.int64)
+    return out
+
+
 def fitness(log: RunLog, out: str | os.PathLike) -> None:
-    """Best / best-ever / mean (+- std) fitness per generation."""
+    """Best / best-ever / mean (+- std) fitness per generation, from a champions log."""
     s = fitness_series(log)
     if len(s["generation"]) == 0:
         raise ConfigError(f"plot: {log.path} holds no complete generation")
+    fitness_plot(s, out, f"{log.run['name']}: fitness per generation")
+
+
+def fitness_plot(s: dict[str, np.ndarray], out: str | os.PathLike, title: str) -> None:
+    """Draw series as `fitness_series` returns them (generation 0-based, as everywhere)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     g = s["generation"]
     ax.plot(g, s["best"], "-", color="C0", label="champion (GA)")
     ax.plot(g, s["best_ever"], "--", color="C2", label="best ever")
-    ax.plot(g, s["resim"], ".", color="C3", ms=3, label="champion re-simulated")
+    if np.any(np.isfinite(s["resim"])):
+        ax.plot(g, s["resim"], ".", color="C3", ms=3, label="champion re-simulated")
     if np.any(np.isfinite(s["mean"])):
         ax.plot(g, s["mean"], "-", color="C1", label="population mean")
         if np.any(np.isfinite(s["std"])):
             ax.fill_between(g, s["mean"] - s["std"], s["mean"] + s["std"], color="C1", alpha=0.2, lw=0)
     ax.set_xlabel("generation")
     ax.set_ylabel("fitness")
-    ax.set_title(f"{log.run['name']}: fitness per generation", fontsize=9)
+    ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
     fig.tight_layout()

@@ -8,7 +8,8 @@ import os
 import sys
 from pathlib import Path
 
-from mjx_biped.errors import BipedError, ConfigError
+from mjx_biped.cli.common import out_folder
+from mjx_biped.errors import BipedError
 
 
 def _solver_pair(text: str) -> tuple[int, int]:
@@ -27,7 +28,7 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     p.add_argument("--native", action=argparse.BooleanOptionalAction, default=True, help="also time native MuJoCo")
     p.add_argument("--native-batch", type=int, nargs="+", default=[2048],
                    help="native batch size(s); the ratio uses the fastest (native is flat in B)")  # fmt: skip
-    p.add_argument("--native-repeats", type=int, default=3)
+    p.add_argument("--native-repeats", type=int, default=3, help="timed native runs per batch size")
     p.add_argument("--iterations", type=int, default=4, help="baseline solver iterations")
     p.add_argument("--ls-iterations", type=int, default=8, help="baseline line-search iterations")
     p.add_argument("--unroll", type=int, default=1, help="baseline lax.scan unroll of the time loop")
@@ -39,7 +40,8 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     p.add_argument("--sweep", action=argparse.BooleanOptionalAction, default=True,
                    help="roll an impulse sweep per row to check what a lever does to falls")  # fmt: skip
     p.add_argument("--budget", type=float, default=0.0, help="seconds after which no new row starts (0: none)")
-    p.add_argument("--out", type=Path, default=None, help="write results as JSON here (rewritten after each row)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="write results as JSON here, rewritten after each row (its folder is created)")  # fmt: skip
     return p
 
 
@@ -68,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
         sweep=args.sweep,
         budget_s=args.budget,
     )
-    if args.out is not None and not args.out.parent.is_dir():
-        raise ConfigError(f"--out: directory {args.out.parent} does not exist")
+    if args.out is not None:
+        out_folder(args.out.parent)
 
     def on_row(row: dict, partial: dict) -> None:
         print(f"row: {json.dumps(row, default=float)}", file=sys.stderr, flush=True)
@@ -85,7 +87,9 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the bench alone, without discovering the other subcommands (what the GPU script calls)."""
-    p = argparse.ArgumentParser(prog="python -m mjx_biped.cli.bench")
+    from mjx_biped.cli.main import Parser  # one-line argument errors, defaults in --help
+
+    p = Parser(prog="python -m mjx_biped.cli.bench")
     args = add_parser(p.add_subparsers(dest="command", required=True), "bench").parse_args(argv)
     try:
         return run(args)

@@ -19,9 +19,9 @@ def _number(name: str, strict: bool):
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: not a number: {text!r}") from None
-        if not (v > 0 if strict else v >= 0) or v == float("inf"):
-            raise argparse.ArgumentTypeError(f"{name}: must be a finite number {bound}, got {text}")
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not (v > 0 if strict else v >= 0) or v == float("inf"):  # argparse names the option
+            raise argparse.ArgumentTypeError(f"must be a finite number {bound}, got {text}")
         return v
 
     return parse
@@ -35,11 +35,23 @@ def non_negative(name: str):
     return _number(name, strict=False)
 
 
-def write_json_atomic(path: str | os.PathLike, obj) -> None:
-    """Write JSON to `path` via a temp file + rename: never a half-written file."""
+def out_folder(path: str | os.PathLike, flag: str = "--out") -> Path:
+    """Create the folder `path` (and its parents) as `evolve` creates its run folder; returns it.
+    Call it before the long work, so that a path through a file fails at once."""
     path = Path(path)
-    if path.parent and not path.parent.exists():
-        raise ConfigError(f"--out: directory {str(path.parent)!r} does not exist")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        raise ConfigError(f"{flag}: {str(path)!r} is not a directory (a file is in the way)") from None
+    except PermissionError:
+        raise ConfigError(f"{flag}: cannot create directory {str(path)!r} (permission denied)") from None
+    return path
+
+
+def write_json_atomic(path: str | os.PathLike, obj) -> None:
+    """Write JSON to `path` via a temp file + rename (its folder created): never a half-written file."""
+    path = Path(path)
+    out_folder(path.parent)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as f:

@@ -1,4 +1,4 @@
-"""`mjx-biped lqr`: design the analytic LQR on the linearised MJX model; print and save K."""
+"""`mjx-biped lqr`: design the analytic LQR on the linearised MJX model; print K (and save it with --out)."""
 
 from __future__ import annotations
 
@@ -7,14 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mjx_biped.cli.common import non_negative, positive
-
-DEFAULT_OUT = Path("results/lqr_gains.json")
+from mjx_biped.cli.common import non_negative, out_folder, positive
 
 
 def add_parser(sub, name: str) -> argparse.ArgumentParser:
-    p = sub.add_parser(name, help="analytic LQR of the standing biped: K (6x12, seed coordinates) to JSON",
-                       description=__doc__)  # fmt: skip
+    p = sub.add_parser(name, help="analytic LQR of the standing biped: K (6x12, seed coordinates), JSON with --out",
+                       description=__doc__.split("\n")[0])  # fmt: skip
     # defaults (None) come from mjx_biped.lqr.LqrWeights, resolved in run(): discovery loads no jax
     weight = lambda flag, kind, what: p.add_argument(  # noqa: E731
         flag, type=kind(flag), default=None, help=f"{what} (default: mjx_biped.lqr.LqrWeights; Q and R are printed)"
@@ -25,7 +23,9 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
     weight("--r-joint", positive, "R weight of the knee and hip torques, (N m)^-2")
     p.add_argument("--timestep", type=positive("--timestep"), default=0.001, help="s (default 0.001)")
     p.add_argument("--friction", type=positive("--friction"), default=2.0, help="foot friction (default 2)")
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"gains JSON (default {DEFAULT_OUT})")
+    # no default file: results/lqr_gains.json is tracked, and a plain `mjx-biped lqr` must not rewrite it
+    p.add_argument("--out", type=Path, default=None,
+                   help="gains JSON for `stand --gains` (folder created; default: print only)")  # fmt: skip
     return p
 
 
@@ -41,13 +41,12 @@ def _table(M: np.ndarray, rows, cols, fmt: str = "{:9.1f}") -> str:
 def run(args: argparse.Namespace) -> int:
     from mjx_biped import lqr
     from mjx_biped.coords import SEED_NAMES, STATE_NAMES
-    from mjx_biped.errors import ConfigError
     from mjx_biped.model import BipedConfig
 
     given = {k: getattr(args, k) for k in ("q_angle", "q_rate", "r_ankle", "r_joint")}
     weights = lqr.LqrWeights(**{k: v for k, v in given.items() if v is not None})
-    if not args.out.parent.is_dir():
-        raise ConfigError(f"--out: directory {str(args.out.parent)!r} does not exist")
+    if args.out is not None:
+        out_folder(args.out.parent)  # before the design: a bad path fails now
     bcfg = BipedConfig(timestep=args.timestep, friction=args.friction)
     _, info = lqr.analytic_lqr(bcfg, weights)
     print(f"linearised mjx.step at the standing equilibrium (root_z = {info['x0'][1]:.6f} m), "
@@ -60,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"R = diag({', '.join(f'{v:g}' for v in np.diag(info['R']))})")
     print("K (u = -K x, seed coordinates):")
     print(_table(info["K_seed"], SEED_NAMES, STATE_NAMES))
-    path = lqr.save_gains(args.out, lqr.gains_document(info, bcfg))
-    print(f"wrote {path}")
+    if args.out is None:
+        print("(not saved: --out FILE writes the gains JSON that `stand --gains` reads)")
+    else:
+        print(f"wrote {lqr.save_gains(args.out, lqr.gains_document(info, bcfg))}")
     return 0

@@ -5,11 +5,47 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
 import mjx_biped.cli as cli_pkg
 from mjx_biped.errors import BipedError
+
+BROKEN_PIPE = 141  # 128 + SIGPIPE: what a C tool's exit status is when its reader goes away
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Appends an option's default to its help unless the help already names it, or the default
+    is None/False (an unset option or a flag: Python's `None` is no help)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        d = action.default
+        if "default" in text or d is None or d is False or d is argparse.SUPPRESS or action.required:
+            return text
+        if isinstance(d, (list, tuple)):
+            shown = " ".join(_show(v) for v in d) or "none"
+        else:
+            shown = _show(d)
+        return f"{text} (default {shown})".strip().replace("%", "%%")
+
+
+def _show(v: object) -> str:
+    """A default as a user types it: 1000 not 1000.0."""
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (`mjx-biped stand: error: ...`, exit 2) and defaults in --help;
+    subcommand parsers are of this class too (add_subparsers uses the parent's class)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def commands() -> dict[str, object]:
@@ -24,25 +60,48 @@ def commands() -> dict[str, object]:
     return dict(sorted(found.items()))
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mjx-biped", description=__doc__.split("\n")[0])
+def parser() -> Parser:
+    """The parser of every subcommand; each has a description (its module's first line if none)."""
+    p = Parser(prog="mjx-biped", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name, mod in commands().items():
         sp = mod.add_parser(sub, name)
+        if not sp.description:
+            sp.description = (mod.__doc__ or name).strip().split("\n")[0]
         sp.set_defaults(_run=mod.run)
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+def _quiet_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so that the exit's flush raises nothing."""
     try:
-        return int(args._run(args) or 0)
-    except BipedError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except FileNotFoundError as e:
-        print(f"error: file not found: {e.filename}", file=sys.stderr)
-        return 2
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real file descriptor (a test's stdout)
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one subcommand; exit status 0 ok, 2 bad input, 141 stdout closed by its reader."""
+    try:
+        try:
+            args = parser().parse_args(argv)
+        except SystemExit:  # --help, or an argument error: its output may meet a closed pipe too
+            sys.stdout.flush()
+            raise
+        try:
+            code = int(args._run(args) or 0)
+        except BipedError as e:
+            print(f"error: {e}", file=sys.stderr)
+            code = 2
+        except FileNotFoundError as e:
+            print(f"error: file not found: {e.filename}", file=sys.stderr)
+            code = 2
+        sys.stdout.flush()  # here, not at exit, where a broken pipe would print a traceback
+        return code
+    except BrokenPipeError:
+        _quiet_stdout()
+        return BROKEN_PIPE
 
 
 if __name__ == "__main__":
