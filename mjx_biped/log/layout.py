@@ -5,10 +5,16 @@ resolved experiment TOML, the RunSpec JSON), a `run` metadata record and a first
 holding every schema and channel and the `/run` message; then each generation is
 written as its own chunk(s), ending with a `/generation_end` marker, and fsynced.
 Every message is JSON (`message_encoding="json"`) with a JSON Schema
-(`encoding="jsonschema"`) vendored in `schemas/`.
+(`encoding="jsonschema"`) vendored in `schemas/`, in the subset that Foxglove's and
+Lichtblick's parsers accept (`schema_check.viewer_problems`; `wire` maps our messages to it).
 
-Time base: generation g's messages lie in [g * span, g * span + duration], span =
-duration + 1 s, so a viewer plays the champions one after another.
+Format: `FORMAT` (metadata `log_format`, `/run.format`); a log without it is `LEGACY_FORMAT`,
+whose `mjx_biped.*` schemas are the `*.v1.json` files (union types, nested arrays).
+
+Time base: generation g's messages lie in start + [g * span, g * span + duration], span =
+duration + 1 s, so a viewer plays the champions one after another; start is the run's
+wall-clock start in ns since the Unix epoch (`/run.start_time_ns`, metadata `start_time_ns`;
+0 in legacy logs), kept when a log is resumed.
 """
 
 from __future__ import annotations
@@ -27,6 +33,9 @@ CONFIG_TOML = "experiment.toml"
 SPEC = "run_spec.json"
 ATTACHMENTS = {MJCF: "application/xml", CONFIG_TOML: "application/toml", SPEC: "application/json"}
 METADATA = "run"
+FORMAT = "mjx-biped/log/2"
+LEGACY_FORMAT = "mjx-biped/log/1"
+FORMATS = (FORMAT, LEGACY_FORMAT)
 
 # topic -> schema name; `s{e}` topics are one per logged scenario
 RUN = "/run"
@@ -60,11 +69,14 @@ def span_ns(duration: float) -> int:
 
 
 @functools.cache
-def schema_text(name: str) -> str:
-    """The vendored JSON Schema `name` (e.g. "foxglove.SceneUpdate"), as text."""
-    return (resources.files("mjx_biped.log") / "schemas" / f"{name}.json").read_text()
+def schema_text(name: str, fmt: str = FORMAT) -> str:
+    """The vendored JSON Schema `name` (e.g. "foxglove.SceneUpdate") of log format `fmt`, as text."""
+    folder = resources.files("mjx_biped.log") / "schemas"
+    legacy = folder / f"{name}.v1.json"
+    return (legacy if fmt == LEGACY_FORMAT and legacy.is_file() else folder / f"{name}.json").read_text()
 
 
 @functools.cache
-def schema(name: str) -> dict:
-    return json.loads(schema_text(name))
+def schema(name: str, fmt: str = FORMAT) -> dict:
+    """The vendored JSON Schema `name` of log format `fmt`, parsed (shared: do not modify)."""
+    return json.loads(schema_text(name, fmt))

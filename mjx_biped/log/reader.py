@@ -6,6 +6,11 @@ counts only once its `/generation_end` marker arrived with the right message cou
 Damage after the preamble stops the read (or skips a chunk whose CRC fails) and is noted
 in `RunLog.damage`; a file that is missing, not MCAP, not ours, or damaged before its
 first generation is a LogError.
+
+Messages are checked against the vendored schemas of the log's format (metadata
+`log_format`; `layout.LEGACY_FORMAT` when absent) and `/champion`, `/fitness`, `/summary`
+are decoded to their logical form (`wire.decode`): the same values whichever format wrote
+them. A message's generation is (log time - `/run.start_time_ns`) // `generation_span_ns`.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import numpy as np
 
 from mjx_biped.champion import RunSpec
 from mjx_biped.errors import BipedError, LogError
-from mjx_biped.log import layout
+from mjx_biped.log import layout, wire
 from mjx_biped.log import mcap_records as mr
 from mjx_biped.log.frames import decode_trajectory
 from mjx_biped.log.schema_check import errors as schema_errors
@@ -52,8 +57,14 @@ class RunLog:
     generations: dict[int, GenerationLog]
     complete: bool  # the file was closed (has MCAP's data-end record)
     damage: list[str]  # what stopped or narrowed the read, if anything
+    format: str  # layout.FORMAT, or LEGACY_FORMAT for a log written before it
     _data: bytes = dataclasses.field(repr=False)
     _topics: dict[int, tuple[str, str]] = dataclasses.field(repr=False)  # channel -> (topic, schema)
+
+    @property
+    def start_time_ns(self) -> int:
+        """Log time of generation 0 (wall-clock ns since the epoch; 0 in legacy logs)."""
+        return int(self.run.get("start_time_ns", 0))
 
     def spec(self) -> RunSpec:
         try:
@@ -78,7 +89,7 @@ class RunLog:
     def raw_messages(self, generation: int) -> list[tuple[str, int, bytes]]:
         """(topic, log time, bytes) of every message of a complete generation, in file order."""
         gen = self.get(generation)
-        span = self.run["generation_span_ns"]
+        span, start = self.run["generation_span_ns"], self.start_time_ns
         out = []
         for offset in gen.chunks:
             try:
@@ -89,12 +100,13 @@ class RunLog:
                 if r.op == mr.MESSAGE:
                     m = mr.message(r)
                     topic = self._topics.get(m.channel_id, ("", ""))[0]
-                    if m.log_time // span == generation and topic != layout.RUN:
+                    if (m.log_time - start) // span == generation and topic != layout.RUN:
                         out.append((topic, m.log_time, m.data))
         return out
 
     def messages(self, generation: int, topic: str | None = None) -> list[tuple[str, int, dict]]:
-        """(topic, log time, decoded message) of a complete generation, optionally of one topic."""
+        """(topic, log time, message as written: parsed JSON, not `wire.decode`d) of a complete
+        generation, optionally of one topic; `get()` holds the decoded /champion, /fitness, /summary."""
         return [(t, ns, _json(data, f"{self.path}: {t} message")) for t, ns, data in self.raw_messages(generation)
                 if topic is None or t == topic]  # fmt: skip
 
@@ -109,7 +121,7 @@ class RunLog:
         out = {}
         for _, _, msg in self.messages(g, layout.TRAJECTORY):
             where = f"{self.path}: generation {g} trajectory"
-            bad = schema_errors(msg, layout.schema(layout.SCHEMAS[layout.TRAJECTORY]))
+            bad = schema_errors(msg, layout.schema(layout.SCHEMAS[layout.TRAJECTORY], self.format))
             if bad:
                 raise LogError(f"{where}: {bad[0]}")
             out[msg["scenario"]] = decode_trajectory(msg, where)
@@ -146,6 +158,8 @@ class _Reader:
         self.schemas: dict[int, str] = {}
         self.topics: dict[int, tuple[str, str]] = {}
         self.run: dict | None = None
+        self.format = layout.LEGACY_FORMAT
+        self.start = 0
         self.generations: dict[int, GenerationLog] = {}
         self.pending: dict | None = None  # the generation being assembled
         self.damage: list[str] = []
@@ -228,11 +242,18 @@ class _Reader:
         if topic is None:
             raise mr.Damaged(chunk, f"message on unknown channel {m.channel_id}")
         if topic == layout.RUN:
+            self.format = self.metadata.get("log_format", layout.LEGACY_FORMAT)
+            if self.format not in layout.FORMATS:
+                raise self.fail(f"log format {self.format!r} is not supported (this version reads "
+                                f"{', '.join(layout.FORMATS)})")  # fmt: skip
             self.run = self.checked(m.data, schema, "/run message")
+            self.start = int(self.run.get("start_time_ns", 0))
             return
         if self.run is None:
             raise mr.Damaged(chunk, f"{topic} message before the /run message")
-        g = m.log_time // self.run["generation_span_ns"]
+        if m.log_time < self.start:
+            raise mr.Damaged(chunk, f"{topic} message at log time {m.log_time}, before the run's start {self.start}")
+        g = (m.log_time - self.start) // self.run["generation_span_ns"]
         p = self.pending
         if p is not None and p["generation"] != g:
             self.damage.append(f"generation {p['generation']} is incomplete (no end marker)")
@@ -267,10 +288,10 @@ class _Reader:
         msg = _json(data, f"{self.path}: {what}")
         if schema not in layout.SCHEMAS.values():
             raise self.fail(f"{what}: unknown schema {schema!r}")
-        bad = schema_errors(msg, layout.schema(schema))
+        bad = schema_errors(msg, layout.schema(schema, self.format))
         if bad:
             raise self.fail(f"{what}: {bad[0]}")
-        return msg
+        return wire.decode(schema, msg, self.format, f"{self.path}: {what}")
 
     def text(self, name: str) -> str:
         try:
@@ -302,6 +323,7 @@ def read_log(path: str | Path) -> RunLog:
         generations=rd.generations,
         complete=rd.complete,
         damage=rd.damage,
+        format=rd.format,
         _data=data,
         _topics=rd.topics,
     )

@@ -1,88 +1,147 @@
-"""A validator for the subset of JSON Schema that the vendored schemas use.
+"""Schema checks: messages against JSON Schemas (`jsonschema`), schemas against what viewers parse.
 
-Keywords checked: type (one or a list), properties, required, items, additionalProperties,
-minimum, maximum, oneOf, const, enum, contentEncoding (base64). Annotations (title,
-description, $comment) are ignored; any other keyword is an error, so no constraint is
-skipped silently. `strict` also rejects properties a schema does not declare (JSON Schema
-allows them; here they are typos).
+`errors`/`check` validate with `jsonschema` (Draft 2020-12, which the vendored schemas are
+written for), asserting `contentEncoding: base64` (an annotation only in the standard), and
+with `strict` rejecting properties a schema does not declare (JSON Schema allows them; here
+they are typos): every object schema without `additionalProperties` gets `false`.
+
+`viewer_problems` is the rule of the JSON-Schema parser of Foxglove Studio and Lichtblick
+(`packages/mcap-support/src/parseJsonSchema.ts`): a topic whose schema breaks it is dropped.
 """
 
 from __future__ import annotations
 
 import base64
 import binascii
+import functools
+import json
+from collections.abc import Iterator
 from typing import Any
+
+import jsonschema
+from jsonschema import Draft202012Validator
 
 from mjx_biped.errors import LogError
 from mjx_biped.log import layout
 
-_ANNOTATIONS = {"title", "description", "$comment"}
-_KEYWORDS = {"type", "properties", "required", "items", "additionalProperties", "minimum", "maximum",
-             "oneOf", "const", "enum", "contentEncoding"} | _ANNOTATIONS  # fmt: skip
-_TYPES = {
-    "object": lambda v: isinstance(v, dict),
-    "array": lambda v: isinstance(v, list),
-    "string": lambda v: isinstance(v, str),
-    "boolean": lambda v: isinstance(v, bool),
-    "integer": lambda v: isinstance(v, int) and not isinstance(v, bool),
-    "number": lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
-    "null": lambda v: v is None,
-}
 
-
-def _same(a: Any, b: Any) -> bool:
-    # JSON equality: true is not 1
-    return type(a) is type(b) and a == b if isinstance(a, bool) or isinstance(b, bool) else a == b
-
-
-def errors(value: Any, schema: dict, path: str = "$", strict: bool = True) -> list[str]:
-    """Every violation of `schema` by `value`, as 'path: problem' lines (empty: valid)."""
-    out: list[str] = []
-    unknown = set(schema) - _KEYWORDS
-    if unknown:
-        raise ValueError(f"schema at {path}: unsupported keyword(s) {sorted(unknown)}")
-    if "type" in schema:
-        types = schema["type"] if isinstance(schema["type"], list) else [schema["type"]]
-        if not any(_TYPES[t](value) for t in types):
-            return [f"{path}: expected {' or '.join(types)}, got {type(value).__name__}"]
-    if "const" in schema and not _same(value, schema["const"]):
-        out.append(f"{path}: expected {schema['const']!r}, got {value!r}")
-    if "enum" in schema and not any(_same(value, e) for e in schema["enum"]):
-        out.append(f"{path}: {value!r} is not one of {schema['enum']}")
-    if "oneOf" in schema:
-        matches = sum(not errors(value, s, path, strict) for s in schema["oneOf"])
-        if matches != 1:
-            out.append(f"{path}: matches {matches} of the oneOf alternatives, not exactly one")
-    if _TYPES["number"](value):
-        if "minimum" in schema and value < schema["minimum"]:
-            out.append(f"{path}: {value} < minimum {schema['minimum']}")
-        if "maximum" in schema and value > schema["maximum"]:
-            out.append(f"{path}: {value} > maximum {schema['maximum']}")
-    if isinstance(value, str) and schema.get("contentEncoding") == "base64":
+def _base64(validator, encoding, value, schema) -> Iterator[jsonschema.ValidationError]:
+    if encoding == "base64" and isinstance(value, str):
         try:
             base64.b64decode(value, validate=True)
         except (binascii.Error, ValueError):
-            out.append(f"{path}: not valid base64")
-    if isinstance(value, dict):
-        props = schema.get("properties", {})
-        out += [f"{path}: missing required property {k!r}" for k in schema.get("required", []) if k not in value]
-        extra = schema.get("additionalProperties")
-        for k, v in value.items():
-            if k in props:
-                out += errors(v, props[k], f"{path}.{k}", strict)
-            elif isinstance(extra, dict):
-                out += errors(v, extra, f"{path}.{k}", strict)
-            elif extra is not True and (extra is False or strict):
-                out.append(f"{path}: property {k!r} is not in the schema")
-    if isinstance(value, list) and "items" in schema:
-        for i, v in enumerate(value):
-            out += errors(v, schema["items"], f"{path}[{i}]", strict)
+            yield jsonschema.ValidationError("not valid base64")
+
+
+_Validator = jsonschema.validators.extend(Draft202012Validator, {"contentEncoding": _base64})
+
+
+_SCHEMA_KEYS = ("items", "additionalProperties", "contains", "not", "if", "then", "else")
+_SCHEMA_LISTS = ("oneOf", "anyOf", "allOf", "prefixItems")
+
+
+def _closed(schema: Any) -> Any:
+    """A copy of `schema` whose object schemas without additionalProperties forbid extra keys."""
+    if not isinstance(schema, dict):
+        return schema
+    out = dict(schema)
+    if isinstance(schema.get("properties"), dict):
+        out["properties"] = {k: _closed(v) for k, v in schema["properties"].items()}
+        out.setdefault("additionalProperties", False)
+    for k in _SCHEMA_KEYS:
+        if isinstance(schema.get(k), dict):
+            out[k] = _closed(schema[k])
+    for k in _SCHEMA_LISTS:
+        if isinstance(schema.get(k), list):
+            out[k] = [_closed(s) for s in schema[k]]
     return out
 
 
-def check(value: Any, schema_name: str, strict: bool = True) -> None:
+@functools.lru_cache(maxsize=64)
+def _validator(text: str, strict: bool) -> Any:
+    # keyed by the schema's text: the vendored schemas are shared dicts, never mutated here
+    schema = json.loads(text)
+    Draft202012Validator.check_schema(schema)
+    return _Validator(_closed(schema) if strict else schema)
+
+
+def errors(value: Any, schema: dict, path: str = "$", strict: bool = True) -> list[str]:
+    """Every violation of `schema` by `value`, as 'path: problem (keyword)' lines (empty: valid)."""
+    v = _validator(json.dumps(schema, sort_keys=True), strict)
+    found = sorted(v.iter_errors(value), key=lambda e: (list(map(str, e.absolute_path)), e.message))
+    return [f"{path}{e.json_path[1:]}: {e.message} ({e.validator})" for e in found]
+
+
+def check(value: Any, schema_name: str, strict: bool = True, fmt: str = layout.FORMAT) -> None:
     """Raise LogError listing the first violations of the vendored schema `schema_name`."""
-    found = errors(value, layout.schema(schema_name), "$", strict)
+    found = errors(value, layout.schema(schema_name, fmt), "$", strict)
     if found:
         more = f" (and {len(found) - 5} more)" if len(found) > 5 else ""
         raise LogError(f"{schema_name}: " + "; ".join(found[:5]) + more)
+
+
+# ---- what Foxglove Studio / Lichtblick accept ----
+
+_SCALARS = {"boolean", "string", "number", "integer"}
+_UNIONS = ("anyOf", "allOf", "not", "if", "$ref", "patternProperties")
+
+
+def viewer_problems(schema: dict, path: str = "$") -> list[str]:
+    """Why the viewers' parser would reject `schema` (empty: accepted): every object schema
+    has `type: "object"` and `properties`; every property is single-typed (one `type` string,
+    no `null`), or a `oneOf` of numeric `const`s (an enum); no `anyOf`/`allOf`/`$ref` unions;
+    `contentEncoding` only `base64`, and not on array items; array items are scalars or objects,
+    never arrays. `additionalProperties` maps are held to the same rule."""
+    out: list[str] = []
+    if schema.get("type") != "object":
+        return [f'{path}: expected type "object", got {json.dumps(schema.get("type"))}']
+    if not isinstance(schema.get("properties"), dict):
+        out.append(f'{path}: an object schema needs "properties" (an object; may be empty)')
+    fields = dict(schema.get("properties") or {})
+    extra = schema.get("additionalProperties")
+    if isinstance(extra, dict):
+        fields["*"] = extra  # ignored by the viewers (undeclared fields), kept to the same rule
+    for name, field in fields.items():
+        out += _field_problems(field, f"{path}.{name}")
+    return out
+
+
+def _field_problems(field: Any, where: str) -> list[str]:
+    if not isinstance(field, dict):
+        return [f"{where}: a field schema must be an object"]
+    unions = [k for k in _UNIONS if k in field]
+    if unions:
+        return [f"{where}: {', '.join(unions)} is not supported (union or reference)"]
+    if "oneOf" in field:
+        alts = field["oneOf"]
+        if not isinstance(alts, list) or not all(isinstance(a, dict) and _number(a.get("const")) for a in alts):
+            return [f"{where}: oneOf is only accepted with numeric const alternatives"]
+        return []
+    t = field.get("type")
+    if not isinstance(t, str):
+        return [f"{where}: type must be one type name, got {json.dumps(t)}"]
+    if t in _SCALARS:
+        enc = field.get("contentEncoding")
+        ok = enc is None or (t == "string" and enc == "base64")
+        return [] if ok else [f"{where}: contentEncoding {json.dumps(enc)} is not supported"]
+    if t == "object":
+        return viewer_problems(field, where)
+    if t == "array":
+        items = field.get("items")
+        if not isinstance(items, dict):
+            return [f"{where}: an array needs one items schema"]
+        it = items.get("type")
+        if it == "array":
+            return [f"{where}: arrays of arrays are not supported (flatten, or wrap in objects)"]
+        if it == "object":
+            return viewer_problems(items, f"{where}[]")
+        if not isinstance(it, str) or it not in _SCALARS:
+            return [f"{where}[]: item type must be one scalar or object type name, got {json.dumps(it)}"]
+        if "contentEncoding" in items:
+            return [f"{where}[]: contentEncoding on array items is not supported"]
+        return _field_problems(items, f"{where}[]")
+    return [f"{where}: type {json.dumps(t)} is not supported"]
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)

@@ -16,12 +16,18 @@ that one's and names the generation holding its frames and trajectory
 (`trajectory_generation`). Every summary says whether the re-simulation reproduces the
 GA's score (`ga.reproduce`). `/champion` and `/summary` carry the gait metrics of the GA's
 and of the re-simulated episodes (`frames.gait_dict`).
+
+Messages are built in their logical form and written as `wire.encode` maps them (format
+`layout.FORMAT`: single-typed, no nested arrays, what Foxglove and Lichtblick parse). Log
+times start at the run's wall-clock start (`start_time_ns`, recorded once in `/run` and the
+metadata; a resumed log keeps its own), the only wall-clock value in the file.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import time
 from pathlib import Path
 
 import jax
@@ -33,7 +39,7 @@ from mjx_biped.champion import ChampionRecord, GenerationSink, RunSpec
 from mjx_biped.episode import Metrics
 from mjx_biped.errors import LogError
 from mjx_biped.ga.reproduce import reproduces
-from mjx_biped.log import frames, layout
+from mjx_biped.log import frames, layout, wire
 from mjx_biped.log.reader import RunLog, read_log
 from mjx_biped.log.resim import Resim, Resimulator, controller_json
 from mjx_biped.log.spec_io import dumps, jsonable, loads, number, spec_to_dict
@@ -47,7 +53,8 @@ class ChampionLogger(GenerationSink):
     record_dt: seconds between recorded frames (rounded to whole steps); scene_scenarios:
     how many scenarios get per-frame messages (all get their exact trajectory);
     device: where champions are re-simulated ("cpu": reproducible on any CPU machine);
-    resume: continue an existing log of the same run (see `_carry_over`).
+    resume: continue an existing log of the same run (see `_carry_over`);
+    start_time_ns: the log's time base (default: now, `time.time_ns()`; a resumed log keeps its own).
     """
 
     def __init__(
@@ -59,11 +66,16 @@ class ChampionLogger(GenerationSink):
         device: str = "cpu",
         fsync: bool = True,
         resume: bool = False,
+        start_time_ns: int | None = None,
     ):
         if not record_dt > 0:
             raise LogError(f"log.record_dt: must be > 0 seconds, got {record_dt}")
         self.path, self.record_dt, self.scene_scenarios = Path(path), float(record_dt), int(scene_scenarios)
         self.overwrite, self.device_kind, self.fsync, self.resume = overwrite, device, fsync, resume
+        bad_start = isinstance(start_time_ns, bool) or not isinstance(start_time_ns, int) or start_time_ns < 0
+        if start_time_ns is not None and bad_start:
+            raise LogError(f"start_time_ns: must be an integer >= 0, got {start_time_ns!r}")
+        self._start_arg = start_time_ns
         self._previous: RunLog | None = None  # the log being resumed, until its generations are copied
         self._file = None
         self._writer: Writer | None = None
@@ -94,6 +106,10 @@ class ChampionLogger(GenerationSink):
         if self.resume and self.path.exists():
             self._previous = read_log(self.path)  # unreadable: a LogError, and the file is left alone
             self._check_resumable(spec_json, mjcf)
+        if self._previous is not None:
+            self._t0 = self._previous.start_time_ns  # copied messages keep their times
+        else:
+            self._t0 = time.time_ns() if self._start_arg is None else self._start_arg
         target = self._resume_path() if self._previous else self.path
         try:
             self._file = open(target, "wb" if self.overwrite or self._previous else "xb")
@@ -108,6 +124,8 @@ class ChampionLogger(GenerationSink):
             "seed": str(spec.seed),
             "timestep": repr(dt),
             "record_every": str(self._record_every),
+            "log_format": layout.FORMAT,
+            "start_time_ns": str(self._t0),
             "backend": self._device.platform,
             "device": self._device.device_kind,
             "code_sha256": code_digest(type(self._spec.objective.fitness).__module__),
@@ -115,13 +133,15 @@ class ChampionLogger(GenerationSink):
             **{str(k): str(v) for k, v in metadata.items()},
         }
         w.add_metadata(layout.METADATA, meta)
-        self._channels = {}
+        self._channels, self._schema_of = {}, {}
         for topic, schema_name in layout.SCHEMAS.items():
             sid = w.register_schema(schema_name, "jsonschema", layout.schema_text(schema_name).encode())
             topics = [topic.format(e=e) for e in self._lanes] if "{e}" in topic else [topic]
             for t in topics:
                 self._channels[t] = w.register_channel(t, "json", sid)
+                self._schema_of[t] = schema_name
         run = {
+            "format": layout.FORMAT,
             "name": spec.name,
             "seed": int(spec.seed),
             "scenarios": n_scen,
@@ -130,8 +150,9 @@ class ChampionLogger(GenerationSink):
             "timestep": dt,
             "duration": self._duration,
             "generation_span_ns": self._span,
+            "start_time_ns": self._t0,
         }
-        self._put(layout.RUN, 0, run)
+        self._put(layout.RUN, self._t0, run)
         self._durable()
 
     def generation(self, record: ChampionRecord) -> None:
@@ -162,7 +183,8 @@ class ChampionLogger(GenerationSink):
             "gait": self._gait(Metrics(**record.metrics)),
         }
         champion = jsonable(champion)
-        base, end = g * self._span, g * self._span + round(self._duration * 1e9)
+        base = self._t0 + g * self._span
+        end = base + round(self._duration * 1e9)
         self._count = 0
         self._put(layout.CHAMPION, base, champion)
         if unchanged:
@@ -232,6 +254,9 @@ class ChampionLogger(GenerationSink):
 
     def _check_resumable(self, spec_json: str, mjcf: str) -> None:
         prev = self._previous
+        if prev.format != layout.FORMAT:
+            raise LogError(f"{self.path}: cannot resume a log of format {prev.format} (this version writes "
+                           f"{layout.FORMAT}); start a new run directory")  # fmt: skip
         same = {
             "run spec": prev.spec_json == loads(spec_json, layout.SPEC),
             "MJCF": prev.mjcf == mjcf,
@@ -273,7 +298,8 @@ class ChampionLogger(GenerationSink):
 
     def _put(self, topic: str, ns: int, msg: dict) -> None:
         # messages are plain JSON values already (jsonable'd where a value may be non-finite)
-        data = json.dumps(msg, separators=(",", ":"), allow_nan=False).encode()
+        out = wire.encode(self._schema_of[topic], msg)
+        data = json.dumps(out, separators=(",", ":"), allow_nan=False).encode()
         self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
         self._count += 1
 
