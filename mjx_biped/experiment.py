@@ -16,6 +16,7 @@ import inspect
 import json
 import math
 import re
+import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,9 @@ from mjx_biped.model import BipedConfig
 INITS = ("random", "manual_pd", "analytic_lqr", "file")
 PUSH_KEYS = {"force": None, "start": 1.0, "length": disturbance.SEED_LENGTH}
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+# fitnesses that only measure departures from standing still: the biped starts at rest at its
+# standing equilibrium, so with nothing pushing it every controller that holds it scores alike
+NEEDS_PUSH = ("standing", "standing_torque")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -370,8 +374,19 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
     return exp
 
 
+def warnings_for(exp: Experiment) -> list[str]:
+    """One-line warnings about a valid experiment that cannot do what it is for (rank genomes)."""
+    pushes = [p for sc in exp.config["disturbance"]["scenarios"] for p in sc]
+    if exp.objective.fitness.name in NEEDS_PUSH and not any(p["force"] and p["length"] for p in pushes):
+        return [
+            f"disturbance.scenarios: no scenario pushes the biped, and the {exp.objective.fitness.name!r} fitness "
+            "scores every controller that keeps it standing at rest alike: it cannot rank them (add a push)"
+        ]
+    return []
+
+
 def load(path: str | Path, overrides: Sequence[str] = ()) -> Experiment:
-    """Read, override, validate and resolve an experiment file."""
+    """Read, override, validate and resolve an experiment file; its `warnings_for` go to stderr."""
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"{path}: no such experiment file")
@@ -379,7 +394,10 @@ def load(path: str | Path, overrides: Sequence[str] = ()) -> Experiment:
         raw = tomllib.loads(p.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: damaged TOML: {e}") from None
-    return resolve(apply_overrides(raw, parse_overrides(overrides)), name=p.stem)
+    exp = resolve(apply_overrides(raw, parse_overrides(overrides)), name=p.stem)
+    for w in warnings_for(exp):
+        print(f"warning: {w}", file=sys.stderr)
+    return exp
 
 
 def _value(v: Any) -> str:

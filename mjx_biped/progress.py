@@ -20,6 +20,7 @@ def duration(seconds: float) -> str:
 
 
 def number(x: float) -> str:
+    """A fitness in 6 significant digits (-inf, nan as words)."""
     return "-inf" if x == -math.inf else "nan" if math.isnan(x) else f"{x:.6g}"
 
 
@@ -45,12 +46,14 @@ class Progress:
             self._write(text)
 
     def generation(self, generation: int, best: float, mean: float, best_ever: float, steps_per_s: float, eta_s: float):
-        """Generation `generation` (0-based) is done."""
+        """Generation `generation` (0-based, as in history.csv, the MCAP log and checkpoints) is done:
+        `gen 15 (16 of 16)`."""
         if self.quiet:
             return
         done = generation + 1
+        w = len(str(self.total))
         text = (
-            f"gen {done:>{len(str(self.total))}}/{self.total}  best {number(best)}  mean {number(mean)}  "
+            f"gen {generation:>{w}} ({done:>{w}} of {self.total})  best {number(best)}  mean {number(mean)}  "
             f"best ever {number(best_ever)}  {steps_per_s:.3g} steps/s  ETA {duration(eta_s)}"
         )
         if not self.live:

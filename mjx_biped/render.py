@@ -2,8 +2,11 @@
 matplotlib stick figure; written as GIF (Pillow) or MP4 (ffmpeg).
 
 MuJoCo picks its OpenGL backend when it is imported, from MUJOCO_GL: run with
-MUJOCO_GL=egl (or osmesa) on a machine without a display. Without one, or if the
-renderer fails to start, `video` draws the stick figure and says so in its return value.
+MUJOCO_GL=egl (or osmesa, with libOSMesa installed) on a machine without a display. Without
+one, or if the renderer fails to start, `video` draws the stick figure and says so in its
+return value (`mjx_biped.gl` keeps a MUJOCO_GL that cannot work from breaking the import).
+An episode that fell is labelled "fell at 4.71 s" from its fall on, and the video ends
+FALL_MARGIN after the fall: the frozen body after it is no part of the motion.
 """
 
 from __future__ import annotations
@@ -17,11 +20,14 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from mjx_biped import gl
 from mjx_biped.errors import ConfigError
 from mjx_biped.log.poses import link_poses
 
 FORMATS = (".gif", ".mp4")
 RENDERERS = ("auto", "mujoco", "stick")
+FALL_MARGIN = 0.5  # s of video kept after a fall
+FALL_COLOUR = (220, 0, 0)  # the fall label's banner
 
 
 class RenderUnavailable(RuntimeError):
@@ -51,13 +57,18 @@ def _subsample(time: np.ndarray, fps: int) -> np.ndarray:
 
 def mujoco_frames(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int) -> list[np.ndarray]:
     """RGB frames from MuJoCo's renderer through the model's `side` camera (if it has one)."""
-    gl = os.environ.get("MUJOCO_GL", "").lower()
-    if gl not in ("egl", "osmesa", "glfw", "glx") and not os.environ.get("DISPLAY"):
-        raise RenderUnavailable("MUJOCO_GL is not set and there is no display (set MUJOCO_GL=egl or osmesa)")
+    if gl.PROBLEM is not None:  # found before mujoco's import, which then ran with rendering disabled
+        raise RenderUnavailable(gl.PROBLEM)
+    backend = os.environ.get("MUJOCO_GL", "").lower()
+    if backend not in ("egl", "osmesa", "glfw", "glx") and not os.environ.get("DISPLAY"):
+        raise RenderUnavailable(
+            "MUJOCO_GL is not set and there is no display (set MUJOCO_GL=egl; osmesa needs libOSMesa)"
+        )
     try:
         renderer = mujoco.Renderer(model, height, width)
     except Exception as e:  # noqa: BLE001 - any failure to get a GL context means: fall back
-        raise RenderUnavailable(f"MuJoCo's renderer did not start ({type(e).__name__}: {e})") from None
+        why = " ".join(str(e).split())[:200]  # one line: some GL errors span several
+        raise RenderUnavailable(f"MuJoCo's renderer did not start ({type(e).__name__}: {why})") from None
     camera = "side" if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "side") >= 0 else -1
     d = mujoco.MjData(model)
     out = []
@@ -113,6 +124,40 @@ def stick_frames(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, widt
     return out
 
 
+def fall_time(traj: dict[str, np.ndarray]) -> float | None:
+    """When a recorded trajectory fell: the time of its first frame not alive; None if it stood."""
+    alive = np.asarray(traj.get("alive", []), bool)
+    if alive.size == 0 or alive.all():
+        return None
+    return float(np.asarray(traj["time"])[int(np.argmin(alive))])
+
+
+def until_fall(time: np.ndarray, fall: float | None, margin: float = FALL_MARGIN) -> np.ndarray:
+    """Indices of the frames to show: all, or those up to `margin` s after the fall."""
+    time = np.asarray(time, np.float64)
+    if fall is None:
+        return np.arange(len(time))
+    return np.flatnonzero(time <= fall + margin + 1e-9)
+
+
+def mark_fall(frames: list[np.ndarray], time: np.ndarray, fall: float) -> list[np.ndarray]:
+    """The frames from the fall on carry a red "fell at 4.71 s" banner in their top-left corner."""
+    from PIL import Image, ImageDraw
+
+    out = []
+    for f, t in zip(frames, np.asarray(time, np.float64), strict=True):
+        if t + 1e-9 < fall:
+            out.append(f)
+            continue
+        im = Image.fromarray(f)
+        draw = ImageDraw.Draw(im)
+        w, h = im.size
+        draw.rectangle([0, 0, max(w // 3, 90), max(h // 12, 16)], fill=FALL_COLOUR)
+        draw.text((4, 2), f"fell at {fall:.2f} s", fill=(255, 255, 255))
+        out.append(np.asarray(im).copy())
+    return out
+
+
 def _write(frames: list[np.ndarray], out: Path, fps: int) -> None:
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
     os.close(fd)
@@ -139,14 +184,17 @@ def _write(frames: list[np.ndarray], out: Path, fps: int) -> None:
 
 
 def video(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, out: str | os.PathLike, fps: int = 20,
-          width: int = 320, height: int = 240, title: str = "", renderer: str = "auto") -> str:  # fmt: skip
-    """Write a video of the qpos frames (F, nq) at times (F,); returns which renderer drew it."""
+          width: int = 320, height: int = 240, title: str = "", renderer: str = "auto",
+          fall: float | None = None) -> str:  # fmt: skip
+    """Write a video of the qpos frames (F, nq) at times (F,); returns which renderer drew it.
+    With `fall` (s; `fall_time(traj)`), the video is labelled from then on and ends FALL_MARGIN later."""
     check_output(out)
     if renderer not in RENDERERS:
         raise ConfigError(f"--renderer: {renderer!r}; valid: {', '.join(RENDERERS)}")
     if not 1 <= fps <= 100:
         raise ConfigError(f"--fps: must be 1..100, got {fps}")
-    keep = _subsample(time, fps)
+    shown = until_fall(time, fall)
+    keep = shown[_subsample(np.asarray(time)[shown], fps)]
     qpos, time = np.asarray(qpos)[keep], np.asarray(time)[keep]
     used = ""
     frames = None
@@ -161,5 +209,7 @@ def video(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, out: str | 
     if frames is None:
         frames = stick_frames(model, qpos, time, width, height, title)
         used = used or "matplotlib stick figure"
+    if fall is not None:
+        frames = mark_fall(frames, time, fall)
     _write(frames, Path(out), fps)
     return used

@@ -21,14 +21,22 @@ class HelpFormatter(argparse.HelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
-        d = action.default
-        if "default" in text or d is None or d is False or d is argparse.SUPPRESS or action.required:
+        if "default" in text or not _has_default(action):
             return text
-        if isinstance(d, (list, tuple)):
-            shown = " ".join(_show(v) for v in d) or "none"
-        else:
-            shown = _show(d)
-        return f"{text} (default {shown})".strip().replace("%", "%%")
+        return f"{text} {_default_text(action)}".strip()
+
+
+def _default_text(action: argparse.Action) -> str:
+    """`(default 1000)`, `(default 1000 4096)`: as typed on a command line, %-escaped for argparse."""
+    d = action.default
+    shown = (" ".join(_show(v) for v in d) or "none") if isinstance(d, (list, tuple)) else _show(d)
+    return f"(default {shown})".replace("%", "%%")
+
+
+def _has_default(action: argparse.Action) -> bool:
+    """Whether --help should show the action's default (not for None, flags, --help)."""
+    d = action.default
+    return not (d is None or d is False or d is argparse.SUPPRESS or action.required)
 
 
 def _show(v: object) -> str:
@@ -44,8 +52,23 @@ class Parser(argparse.ArgumentParser):
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
 
+    subcommands: dict[str, argparse.ArgumentParser] = {}  # set by `parser()`
+
+    def add_argument(self, *args, **kwargs) -> argparse.Action:
+        action = super().add_argument(*args, **kwargs)
+        if not action.help and action.option_strings and _has_default(action):
+            action.help = _default_text(action)  # argparse shows nothing for an option without help
+        return action
+
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+    def parse_args(self, args=None, namespace=None):
+        """As argparse's, but a subcommand's stray argument is that subcommand's error (its prog)."""
+        ns, extra = self.parse_known_args(args, namespace)
+        if extra:
+            self.subcommands.get(getattr(ns, "command", None), self).error(f"unrecognized arguments: {' '.join(extra)}")
+        return ns
 
 
 def commands() -> dict[str, object]:
@@ -64,8 +87,9 @@ def parser() -> Parser:
     """The parser of every subcommand; each has a description (its module's first line if none)."""
     p = Parser(prog="mjx-biped", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p.subcommands = {}
     for name, mod in commands().items():
-        sp = mod.add_parser(sub, name)
+        sp = p.subcommands[name] = mod.add_parser(sub, name)
         if not sp.description:
             sp.description = (mod.__doc__ or name).strip().split("\n")[0]
         sp.set_defaults(_run=mod.run)
