@@ -222,3 +222,29 @@ def test_cli_exits_2_naming_the_key(tmp_path, capsys, text, args, message):
 def test_cli_missing_experiment_file(tmp_path, capsys):
     assert main(["evolve", str(tmp_path / "missing.toml")]) == 2
     assert "missing.toml: no such experiment file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "fitness, scenarios, warns",
+    [
+        ("standing", "[[]]", True),  # no push at all: every genome standing still scores alike
+        ("standing_torque", "[[{ force = 0.0, start = 0.1 }], []]", True),  # a zero force pushes nothing
+        ("standing", "[[], [{ force = 500.0, start = 0.1 }]]", False),
+        ("walking", "[[]]", False),  # walking ranks by distance, pushes or not
+    ],
+)
+def test_an_experiment_that_cannot_rank_warns_once(tmp_path, capsys, fitness, scenarios, warns):
+    text = f'[run]\npopulation = 8\n[genome]\nencoder = "pd"\n[fitness]\nname = "{fitness}"\n'
+    experiment.load(write(tmp_path, text + f"[disturbance]\nscenarios = {scenarios}\n"))
+    err = capsys.readouterr().err
+    if warns:
+        assert err.count("\n") == 1 and err.startswith("warning: disturbance.scenarios: no scenario pushes")
+        assert "cannot rank" in err
+    else:
+        assert err == ""
+
+
+def test_shipped_standing_experiments_do_not_warn(capsys):
+    for name in ("default", "stand_ga_pd", "stand_ga_pd_torque", "stand_ga_lqr"):
+        experiment.load(Path(__file__).parent.parent / "experiments" / f"{name}.toml")
+    assert capsys.readouterr().err == ""

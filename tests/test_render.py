@@ -104,3 +104,40 @@ def test_replay_cli_renders(tmp_path, capsys):
     assert main(args) == 0
     assert f"wrote {out} (matplotlib stick figure)" in capsys.readouterr().out
     assert len(_frames(out)) == 16  # 1.5 s at 10 fps, and the first frame
+
+
+def test_a_fall_is_labelled_and_ends_the_video_soon_after(tmp_path):
+    q, t = _swaying(201)  # 2 s every 10 ms
+    alive = t < 0.5
+    fall = render.fall_time({"time": t, "alive": alive})
+    assert fall == 0.5 and render.fall_time({"time": t, "alive": np.ones_like(alive)}) is None
+    full, cut = tmp_path / "full.gif", tmp_path / "cut.gif"
+    render.video(model.native_model(), q, t, full, fps=20, renderer="stick")
+    render.video(model.native_model(), q, t, cut, fps=20, renderer="stick", fall=fall)
+    frames = _frames(cut)
+    assert len(_frames(full)) == 41  # 2 s at 20 fps, and the first frame
+    assert len(frames) == 21 == round((fall + render.FALL_MARGIN) * 20) + 1  # up to 1.0 s: fall + margin
+    red = [int(np.all(np.abs(f[:8, :60].astype(int) - render.FALL_COLOUR) < 40, axis=-1).sum()) for f in frames]
+    assert red[:10] == [0] * 10  # before the fall (0.0..0.45 s): no banner
+    assert min(red[10:]) > 300  # from 0.5 s on: the red "fell at 0.50 s" banner
+
+
+_NO_GL = """
+import numpy as np
+from mjx_biped import model, render
+q = np.zeros((3, 7)); t = np.arange(3) * 0.01
+print(render.video(model.native_model(), q, t, {auto!r}, renderer="auto"))
+render.video(model.native_model(), q, t, {forced!r}, renderer="mujoco")
+"""
+
+
+def test_no_working_gl_backend_falls_back_or_is_one_line(tmp_path):
+    """MUJOCO_GL naming a backend that cannot work: auto draws the stick figure, mujoco is a ConfigError."""
+    auto, forced = tmp_path / "a.gif", tmp_path / "b.gif"
+    env = {**os.environ, "MUJOCO_GL": "no-such-gl"}
+    code = _NO_GL.format(auto=str(auto), forced=str(forced))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip() == "matplotlib stick figure: MUJOCO_GL='no-such-gl' is not a backend MuJoCo knows " \
+                                  "(egl, osmesa, glfw, glx)"  # fmt: skip
+    assert "ConfigError: --renderer mujoco: MUJOCO_GL='no-such-gl'" in done.stderr.splitlines()[-1]
+    assert auto.exists() and not forced.exists()
