@@ -73,10 +73,15 @@ def write_log(path: Path, generations: int, delay: float = 0.0, announce: bool =
     lg.close()
 
 
+WRITTEN: dict[str, int] = {}  # wall-clock ns just before and after shared_log() was written
+
+
 @functools.cache
 def shared_log() -> Path:
     path = Path(tempfile.mkdtemp(prefix="mjx-biped-log-")) / layout.LOG_NAME
+    WRITTEN["before"] = time.time_ns()
     write_log(path, 3)
+    WRITTEN["after"] = time.time_ns()
     return path
 
 
@@ -355,6 +360,10 @@ def test_resume_continues_the_complete_generations(tmp_path):
         assert log.get(g).champion == full.get(g).champion and log.get(g).summary == full.get(g).summary
     assert log.get(2).summary["trajectory_generation"] == 1  # the carried-over champion, not re-simulated
     assert not (tmp_path / f".{layout.LOG_NAME}.resuming").exists()
+    # the resumed log keeps the original's time base: generation 3 lies where the original run puts it
+    assert log.start_time_ns == full.start_time_ns == int(log.metadata["start_time_ns"]) > 0
+    span = log.run["generation_span_ns"]
+    assert min(ns for _, ns, _ in log.raw_messages(3)) == full.start_time_ns + 3 * span
 
 
 # ---- bad files are clear errors ----
