@@ -57,7 +57,7 @@ def test_viewer_rule_rejects_what_their_parser_rejects():
         "arrays of arrays": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
         "contentEncoding": {"type": "string", "contentEncoding": "base16"},
         "on array items": {"type": "array", "items": {"type": "string", "contentEncoding": "base64"}},
-        "needs \"properties\"": {"type": "object"},
+        'needs "properties"': {"type": "object"},
         "$ref": {"$ref": "#/definitions/x"},
     }
     for want, field in cases.items():
