@@ -3,7 +3,8 @@
 Logs hold these as data: decoding checks every key, type and shape and raises a
 ConfigError naming the field (`spec.biped.timestep: ...`); nothing is evaluated.
 Non-finite floats (a controller's `duration = inf`, a diverged fitness) are written as
-the strings "inf", "-inf", "nan", so every document is standard JSON. float32 values
+the strings "inf", "-inf", "nan", so every document is standard JSON (log messages are
+written as `wire` maps them: numbers, with a `non_finite` list). float32 values
 go through float64 exactly, so a decoded controller is bit-identical to the logged one.
 """
 

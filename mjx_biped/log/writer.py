@@ -42,7 +42,8 @@ from mjx_biped.ga.reproduce import reproduces
 from mjx_biped.log import frames, layout, wire
 from mjx_biped.log.reader import RunLog, read_log
 from mjx_biped.log.resim import Resim, Resimulator, controller_json
-from mjx_biped.log.spec_io import dumps, jsonable, loads, number, spec_to_dict
+from mjx_biped.log.resume import check_resumable, copy_generations
+from mjx_biped.log.spec_io import dumps, jsonable, number, spec_to_dict
 from mjx_biped.provenance import code_digest, package_versions
 
 
@@ -53,7 +54,7 @@ class ChampionLogger(GenerationSink):
     record_dt: seconds between recorded frames (rounded to whole steps); scene_scenarios:
     how many scenarios get per-frame messages (all get their exact trajectory);
     device: where champions are re-simulated ("cpu": reproducible on any CPU machine);
-    resume: continue an existing log of the same run (see `_carry_over`);
+    resume: continue an existing log of the same run (see `resume`, `_carry_over`);
     start_time_ns: the log's time base (default: now, `time.time_ns()`; a resumed log keeps its own).
     """
 
@@ -72,8 +73,7 @@ class ChampionLogger(GenerationSink):
             raise LogError(f"log.record_dt: must be > 0 seconds, got {record_dt}")
         self.path, self.record_dt, self.scene_scenarios = Path(path), float(record_dt), int(scene_scenarios)
         self.overwrite, self.device_kind, self.fsync, self.resume = overwrite, device, fsync, resume
-        bad_start = isinstance(start_time_ns, bool) or not isinstance(start_time_ns, int) or start_time_ns < 0
-        if start_time_ns is not None and bad_start:
+        if start_time_ns is not None and (type(start_time_ns) is not int or start_time_ns < 0):
             raise LogError(f"start_time_ns: must be an integer >= 0, got {start_time_ns!r}")
         self._start_arg = start_time_ns
         self._previous: RunLog | None = None  # the log being resumed, until its generations are copied
@@ -105,7 +105,7 @@ class ChampionLogger(GenerationSink):
 
         if self.resume and self.path.exists():
             self._previous = read_log(self.path)  # unreadable: a LogError, and the file is left alone
-            self._check_resumable(spec_json, mjcf)
+            check_resumable(self._previous, self.path, spec_json, mjcf, self._record_every, len(self._lanes))
         if self._previous is not None:
             self._t0 = self._previous.start_time_ns  # copied messages keep their times
         else:
@@ -252,21 +252,6 @@ class ChampionLogger(GenerationSink):
     def _resume_path(self) -> Path:
         return self.path.with_name(f".{self.path.name}.resuming")
 
-    def _check_resumable(self, spec_json: str, mjcf: str) -> None:
-        prev = self._previous
-        if prev.format != layout.FORMAT:
-            raise LogError(f"{self.path}: cannot resume a log of format {prev.format} (this version writes "
-                           f"{layout.FORMAT}); start a new run directory")  # fmt: skip
-        same = {
-            "run spec": prev.spec_json == loads(spec_json, layout.SPEC),
-            "MJCF": prev.mjcf == mjcf,
-            "record_dt": prev.run["record_every"] == self._record_every,
-            "scene_scenarios": prev.run["logged_scenarios"] == len(self._lanes),
-        }
-        differ = [k for k, ok in same.items() if not ok]
-        if differ:
-            raise LogError(f"{self.path}: cannot resume a log of another run: its {', '.join(differ)} differ")
-
     def _carry_over(self, first_new: int | None) -> None:
         """Copy the resumed log's complete generations before `first_new` (all: None) into the
         new file, then put it in the old one's place; generations from `first_new` on are the
@@ -274,17 +259,9 @@ class ChampionLogger(GenerationSink):
         prev, self._previous = self._previous, None
         if prev is None:
             return
-        for g in sorted(prev.generations):
-            if first_new is not None and g >= first_new:
-                break
-            for topic, ns, data in prev.raw_messages(g):
-                if topic not in self._channels:
-                    raise LogError(f"{prev.path}: generation {g} has a message on {topic!r}, unknown to this log")
-                self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
-            self._writer.flush()
-            k = prev.get(g).summary["trajectory_generation"]
-            self._last = (json.dumps(prev.get(k).champion["controller"]), prev.get(k).summary)
-            self._last_generation = g
+        last, last_generation = copy_generations(prev, self._writer, self._channels, first_new)
+        if last is not None:
+            self._last, self._last_generation = last, last_generation
         self._durable()
         os.replace(self._resume_path(), self.path)
         if self.fsync:
