@@ -156,6 +156,15 @@ def test_progress_numbers_generations_from_0():
     assert buf.getvalue().startswith("gen 15 (16 of 16)  best 1  mean 0.5  best ever 2")
 
 
+def test_lqr_writes_nothing_by_default_and_creates_its_out_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)  # a plain `mjx-biped lqr` once rewrote the tracked results/lqr_gains.json
+    assert main(["lqr"]) == 0
+    assert "(not saved: --out FILE" in capsys.readouterr().out and list(tmp_path.iterdir()) == []
+    out = tmp_path / "new" / "sub" / "gains.json"
+    assert main(["lqr", "--out", str(out)]) == 0
+    assert f"wrote {out}" in capsys.readouterr().out and out.stat().st_size > 1000
+
+
 def test_info_runs(capsys):
     assert main(["info"]) == 0
     out = capsys.readouterr().out
