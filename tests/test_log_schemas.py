@@ -164,6 +164,8 @@ def test_a_logged_champion_decodes_to_what_was_logged():
     assert log.get(1).champion["controller"] == controller_json(rec.controller)  # duration inf included
     written = log.messages(1, layout.CHAMPION)[0][2]
     assert written["non_finite"] == [{"pointer": "/controller/stages/0/duration", "value": "inf"}]
+    r = replay.replay(log, 1)  # from the format-2 log alone, bit for bit
+    assert r.ok and r.exact, [c for c in r.checks if not c.ok]
 
 
 # ---- the time base ----
