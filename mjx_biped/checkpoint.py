@@ -102,6 +102,18 @@ def load(path: str | os.PathLike, template: GAState) -> tuple[GAState, dict[str,
     return state, history, meta
 
 
+def peek(path: str | os.PathLike) -> tuple[dict, tuple[int, ...]]:
+    """(meta, shape of state.population) of a checkpoint, without a template: what resume checks
+    against the experiment before building or compiling anything."""
+    path = Path(path)
+    data, meta = _read(path)
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise LogError(f"{path}: not a {FORMAT} file")
+    if "state.population" not in data:
+        raise LogError(f"{path}: state.population is missing")
+    return meta, tuple(int(n) for n in data["state.population"].shape)
+
+
 def _read(path: Path) -> tuple[dict[str, np.ndarray], Any]:
     """The arrays of an `.npz` and its decoded JSON meta; anything unreadable is a LogError."""
     try:

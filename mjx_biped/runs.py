@@ -18,13 +18,15 @@ from typing import Any
 import numpy as np
 
 from mjx_biped import checkpoint
-from mjx_biped.errors import ConfigError
+from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.ga.history import History
 from mjx_biped.log.layout import LOG_NAME
 
 FILE_MODE = 0o644
 # glob patterns of the files a run (and the CLI around it) writes in its directory; --overwrite removes them
 ARTIFACTS = ("config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", LOG_NAME, "joints_g*_s*.png")
+# what a run has written when it stops before its first generation (compiling): no results
+LEFT_BEFORE_FIRST = ("config.toml", LOG_NAME)
 
 
 def write_atomic(path: Path, data: bytes) -> None:
@@ -69,33 +71,85 @@ class RunDir:
         self.checkpoints = self.path / "checkpoints"
 
     def holds_run(self) -> bool:
-        return self.path.is_dir() and (bool(self.artifacts()) or bool(checkpoint.generations(self.checkpoints)))
+        """Whether the directory holds results: a checkpoint, a run's file (`ARTIFACTS`) or a log with a
+        complete generation. What a run leaves before its first generation (`LEFT_BEFORE_FIRST`: its
+        config.toml, a log with no generation) is no result: a rerun or `--resume` starts afresh there."""
+        if not self.path.is_dir():
+            return False
+        if checkpoint.generations(self.checkpoints):
+            return True
+        if any(p.name not in LEFT_BEFORE_FIRST for p in self.artifacts()):
+            return True
+        log = self.path / LOG_NAME
+        if not log.is_file() or log.stat().st_size == 0:
+            return False
+        from mjx_biped.log import read_log  # the log package imports this module's helpers
+
+        try:
+            return bool(read_log(log).generations)
+        except LogError:
+            return True  # unreadable but not empty: never delete what we cannot judge
 
     def artifacts(self) -> list[Path]:
         """The run's files (`ARTIFACTS`) that exist in its directory."""
         return sorted({p for a in ARTIFACTS for p in self.path.glob(a) if p.is_file() or p.is_symlink()})
 
-    def prepare(self, resume: bool, overwrite: bool) -> None:
-        """Make the directory ready: refuse to replace a run unless `overwrite`; `resume` needs a checkpoint."""
+    def plan(self, resume: bool, overwrite: bool) -> bool:
+        """Whether the run continues from a checkpoint (else it starts at generation 0); refuses to
+        replace results unless `overwrite`. Changes nothing on disk."""
         if resume and overwrite:
             raise ConfigError("--resume and --overwrite: choose one (continue the run, or replace it)")
         if self.path.exists() and not self.path.is_dir():
             raise ConfigError(f"--out: {self.path} exists and is not a directory")
         if resume:
-            if not checkpoint.generations(self.checkpoints):
-                raise ConfigError(f"--resume: no checkpoint in {self.checkpoints}")
-            return
-        if self.holds_run():
-            if not overwrite:
-                raise ConfigError(
-                    f"{self.path} already holds a run; pass --overwrite to replace it, --resume to continue it, "
-                    "or --out DIR to write elsewhere"
-                )
+            if checkpoint.generations(self.checkpoints):
+                return True
+            if self.holds_run():
+                raise ConfigError(f"--resume: no checkpoint in {self.checkpoints}, but {self.path} holds results "
+                                  "(pass --overwrite to replace them)")  # fmt: skip
+            return False  # stopped before its first generation: nothing to continue
+        if self.holds_run() and not overwrite:
+            raise ConfigError(
+                f"{self.path} already holds a run; pass --overwrite to replace it, --resume to continue it, "
+                "or --out DIR to write elsewhere"
+            )
+        return False
+
+    def prepare(self, resume: bool, overwrite: bool) -> bool:
+        """Make the directory ready (`plan`); returns whether the run resumes. A fresh start removes
+        the files of the run there, if any: replaced (`overwrite`) or left before a first generation."""
+        resumes = self.plan(resume, overwrite)
+        if not resumes:
             for path in self.artifacts():
                 path.unlink(missing_ok=True)
             for g in checkpoint.generations(self.checkpoints):
                 checkpoint.path_for(self.checkpoints, g).unlink()
         self.path.mkdir(parents=True, exist_ok=True)
+        return resumes
+
+    def status(self) -> str | None:
+        """summary.json's status ("running", "interrupted", "complete"), None without a readable one."""
+        try:
+            summary = json.loads((self.path / "summary.json").read_text())
+        except (OSError, ValueError):
+            return None
+        return summary.get("status") if isinstance(summary, dict) else None
+
+    def finished(self, config_toml: str, code_sha256: str) -> bool:
+        """Whether the directory holds a complete run of exactly this resolved config and code (the
+        latest checkpoint, written at the end, holds the code digest)."""
+        try:
+            same_config = (self.path / "config.toml").read_text() == config_toml
+        except OSError:
+            return False
+        gens = checkpoint.generations(self.checkpoints)
+        if not (same_config and self.status() == "complete" and gens):
+            return False
+        try:
+            meta = checkpoint.peek(checkpoint.path_for(self.checkpoints, gens[-1]))[0]
+        except LogError:
+            return False
+        return meta.get("code_sha256") == code_sha256
 
     def write_text(self, name: str, text: str) -> None:
         write_atomic(self.path / name, text.encode())

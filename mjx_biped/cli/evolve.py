@@ -4,15 +4,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from mjx_biped import experiment
+from mjx_biped import checkpoint, experiment
+from mjx_biped import resume as resume_checks
 from mjx_biped.champion import GenerationSink
 from mjx_biped.errors import ConfigError
 from mjx_biped.ga.evolution import run_evolution
 from mjx_biped.log import LOG_NAME, ChampionLogger
 from mjx_biped.progress import Progress, duration
+from mjx_biped.runs import RunDir
 
 DEFAULT_ROOT = "results/runs"
 
@@ -26,6 +29,11 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument("--resume", action="store_true", help="continue the run from its latest checkpoint")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run in the output directory")
+    p.add_argument(
+        "--allow-code-change", action="store_true",
+        help="with --resume: continue even if the simulation or fitness code changed since the checkpoint "
+        "(or the checkpoint predates code digests); the run then mixes two programs",
+    )  # fmt: skip
     p.add_argument("--out", help=f"run directory (default {DEFAULT_ROOT}/<run.name>)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--no-mcap", action="store_true", help=f"do not log champions to <run>/{LOG_NAME}")
@@ -36,11 +44,30 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
     return p
 
 
-def command(args: argparse.Namespace) -> str:
-    """The command line that makes this run (for the logs' metadata)."""
+def command(args: argparse.Namespace, resume: bool | None = None) -> str:
+    """The command line that makes this run (for the logs' metadata); with `resume`, the one that
+    continues (True) or restarts (False) it, as the hints print it."""
+    flags = ("resume", "overwrite", "allow_code_change", "quiet", "no_mcap")
+    on = {f for f in flags if getattr(args, f, False)}
+    if resume is not None:
+        on = (on - {"resume", "overwrite", "allow_code_change"}) | ({"resume"} if resume else set())
     parts = ["mjx-biped", "evolve", args.experiment, *(f"--set {o}" for o in args.overrides)]
-    parts += [f"--{f.replace('_', '-')}" for f in ("resume", "overwrite", "quiet", "no_mcap") if getattr(args, f)]
+    parts += [f"--{f.replace('_', '-')}" for f in flags if f in on]
     return " ".join(parts + ([f"--out {args.out}"] if args.out else []))
+
+
+def _occupied(run_dir: RunDir, exp: experiment.Experiment, args: argparse.Namespace) -> str:
+    """Why a plain run refuses the directory, and the commands that get out."""
+    try:
+        same = (run_dir.path / "config.toml").read_text() == exp.toml()
+    except OSError:
+        same = False
+    way_out = "replace it: add --overwrite; or write elsewhere: --out DIR"
+    if same and run_dir.status() != "complete":
+        return f"{run_dir.path} holds this run, unfinished; continue it: {command(args, resume=True)}; {way_out}"
+    if same:
+        return f"{run_dir.path} holds this run, complete, but written by other simulation or fitness code; {way_out}"
+    return f"{run_dir.path} already holds a run of another config; {way_out}"
 
 
 def _span(gens: list[int], most: int = 8) -> str:
@@ -54,6 +81,17 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     progress = Progress(exp.generations, quiet=args.quiet)
     if args.scene_scenarios < 0:
         raise ConfigError(f"--scene-scenarios: must be >= 0, got {args.scene_scenarios}")
+    run_dir = RunDir(out)
+    if not (args.resume or args.overwrite) and run_dir.holds_run():
+        if run_dir.finished(exp.toml(), resume_checks.digest(exp)):
+            # same resolved config, seed and code: a rerun would write the same bits again
+            print(f"{out} already holds this run, complete (same config and code): results in {out}/summary.json, "
+                  f"champion.json, history.csv; --overwrite runs it again, --out DIR writes elsewhere")  # fmt: skip
+            return 0
+        raise ConfigError(_occupied(run_dir, exp, args))
+    resumes = run_dir.plan(args.resume, args.overwrite)
+    if args.resume and not resumes:
+        progress.message(f"--resume: {out} holds no checkpoint (stopped before its first generation): starting afresh")
     if not args.no_mcap:
         # the champion of every generation, with its re-simulated trajectory, in one crash-safe MCAP
         logger = ChampionLogger(
@@ -61,7 +99,7 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
             record_dt=exp.log.record_every * exp.biped.timestep,
             scene_scenarios=args.scene_scenarios,
             overwrite=args.overwrite,
-            resume=args.resume,
+            resume=resumes,
         )
         sinks = [logger, *sinks]
     progress.message(
@@ -71,10 +109,15 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     )
     try:
         result = run_evolution(
-            exp, out, sinks=sinks, resume=args.resume, overwrite=args.overwrite, progress=progress,
-            metadata={"command": command(args)},
+            exp, out, sinks=sinks, resume=resumes, overwrite=args.overwrite, progress=progress,
+            metadata={"command": command(args)}, allow_code_change=args.allow_code_change,
         )  # fmt: skip
     except KeyboardInterrupt:
+        if checkpoint.generations(run_dir.checkpoints):
+            print(f"continue with: {command(args, resume=True)}", file=sys.stderr)
+        else:
+            print(f"interrupted before the first generation: nothing saved; start again with: "
+                  f"{command(args, resume=False)}", file=sys.stderr)  # fmt: skip
         return 130
     s = result.summary
     show = lambda v: f"{v:.6g}" if isinstance(v, float) and math.isfinite(v) else str(v)  # noqa: E731

@@ -30,9 +30,9 @@ import numpy as np
 import genomes.base as genome_registry
 import mjx_biped
 from mjx_biped import checkpoint, model
+from mjx_biped import resume as resume_checks
 from mjx_biped.champion import ChampionRecord, GenerationSink
 from mjx_biped.episode import Metrics
-from mjx_biped.errors import ConfigError
 from mjx_biped.evaluate import Objective
 from mjx_biped.experiment import Experiment
 from mjx_biped.ga.engine import Engine, GenerationStats
@@ -155,34 +155,26 @@ def run_evolution(
     overwrite: bool = False,
     progress: Progress | None = None,
     metadata: dict | None = None,
+    allow_code_change: bool = False,
 ) -> RunResult:
-    """Run (or resume) the experiment's GA, writing its run directory under `out_dir`."""
+    """Run (or resume) the experiment's GA, writing its run directory under `out_dir`. `resume` on a
+    directory without a checkpoint (a run stopped before its first generation) starts afresh."""
     run_dir = RunDir(out_dir)
+    resume = run_dir.plan(resume, overwrite)
+    notes = resume_checks.preflight(run_dir, exp, allow_code_change) if resume else []  # before any compile
     run_dir.prepare(resume, overwrite)
     progress = progress or Progress(exp.generations, quiet=True)
+    for note in notes:
+        progress.message(note)
     engine = engine_for(exp)
     context = (model.load(exp.biped), exp.scenarios)
     k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
     state = engine.init(k_ga, exp.initial_population(k_init))
     history, wall_before, resumed_from = History(), 0.0, None
     if resume:
-        last = checkpoint.generations(run_dir.checkpoints)[-1]
-        state, arrays, meta = checkpoint.load(checkpoint.path_for(run_dir.checkpoints, last), state)
-        if meta.get("fingerprint") != exp.fingerprint():
-            raise ConfigError(
-                f"--resume: the experiment differs from the one checkpointed in {run_dir.path} "
-                "(only run.generations and [log] may change)"
-            )
-        if last > exp.generations:
-            raise ConfigError(f"--resume: the run is at generation {last}, past run.generations ({exp.generations})")
-        if last and "fitness_resim" not in arrays:
-            raise ConfigError(
-                f"--resume: the checkpoint in {run_dir.path} predates re-simulated champions (no fitness_resim "
-                "in its history); start the run again with --overwrite"
-            )
-        history, wall_before, resumed_from = History.from_arrays(arrays), float(meta["wall_s"]), last
-        done_note = " (already complete)" if last == exp.generations else ""
-        progress.message(f"resuming {exp.name} at generation {last}{done_note}")
+        state, history, wall_before, resumed_from = resume_checks.load(run_dir, exp, state)
+        done_note = " (already complete)" if resumed_from == exp.generations else ""
+        progress.message(f"resuming {exp.name} at generation {resumed_from}{done_note}")
     run_dir.write_text("config.toml", exp.toml())
 
     n_steps = exp.population * exp.scenarios.force.shape[0] * exp.objective.episode.n_steps(exp.biped.timestep)
@@ -191,6 +183,7 @@ def run_evolution(
     t_start = time.perf_counter()
     timing = {"compile_s": 0.0, "run_s": 0.0, "resim_s": 0.0}
     done = int(state.generation)
+    code = resume_checks.digest(exp)  # a resume refuses a checkpoint of other code
     last_saved = done if resume else -1
 
     def wall() -> float:
@@ -201,7 +194,8 @@ def run_evolution(
         if not len(history):  # stopped before the first generation: nothing to keep
             return {}
         if last_saved != done:
-            meta = {"generation": done, "fingerprint": exp.fingerprint(), "wall_s": wall(), "name": exp.name}
+            meta = {"generation": done, "fingerprint": exp.fingerprint(), "wall_s": wall(), "name": exp.name,
+                    "code_sha256": code}  # fmt: skip
             checkpoint.save(checkpoint.path_for(run_dir.checkpoints, done), state, history.arrays(), meta)
             checkpoint.prune(run_dir.checkpoints, exp.log.keep_checkpoints)
             last_saved = done
@@ -262,7 +256,7 @@ def run_evolution(
                 summary = save("complete" if done == exp.generations else "running")
     except KeyboardInterrupt:
         if save("interrupted"):
-            progress.message(f"interrupted: checkpoint at generation {done}; continue with --resume")
+            progress.message(f"interrupted: checkpoint at generation {done}")
         raise
     finally:
         progress.close()

@@ -1,0 +1,137 @@
+"""Run folders that never trap the user: a rerun of a finished run, an interrupt during compile,
+and resume checks (population, code digest) before anything compiles."""
+
+from __future__ import annotations
+
+import shutil
+
+import jax
+import pytest
+from test_evolve import TINY
+
+from mjx_biped import checkpoint, experiment
+from mjx_biped import resume as resume_checks
+from mjx_biped.cli.main import main
+from mjx_biped.ga import evolution
+from mjx_biped.ga.engine import Engine
+
+
+@pytest.fixture(scope="module")
+def tiny_file(tmp_path_factory):
+    p = tmp_path_factory.mktemp("exp") / "tiny.toml"
+    p.write_text(TINY)
+    return p
+
+
+def evolve(tiny_file, out, *extra: str) -> int:
+    return main(["evolve", str(tiny_file), "--out", str(out), "--quiet", "--no-mcap", *extra])
+
+
+@pytest.fixture(scope="module")
+def finished(tiny_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "tiny"
+    assert evolve(tiny_file, out) == 0
+    return out
+
+
+def files(d) -> dict:
+    return {p.relative_to(d).as_posix(): p.read_bytes() for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def test_the_same_run_twice_in_a_row_succeeds_and_keeps_the_results(finished, tiny_file, capsys):
+    before = files(finished)
+    capsys.readouterr()
+    assert evolve(tiny_file, finished) == 0
+    out = capsys.readouterr().out
+    assert "already holds this run, complete" in out and f"results in {finished}/summary.json" in out
+    assert files(finished) == before  # nothing rewritten, nothing lost
+
+
+def test_a_finished_run_of_other_code_or_config_is_not_taken_for_it(finished, tiny_file, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    before = files(out)
+    assert evolve(tiny_file, out, "--set", "ga.elitism=3") == 2
+    assert "already holds a run of another config; replace it: add --overwrite" in capsys.readouterr().err
+    monkeypatch.setattr(resume_checks, "digest", lambda exp: "0" * 16)
+    assert evolve(tiny_file, out) == 2
+    assert "complete, but written by other simulation or fitness code" in capsys.readouterr().err
+    assert files(out) == before
+
+
+def _interrupt(*args, **kwargs):
+    raise KeyboardInterrupt
+
+
+def test_an_interrupt_during_compile_leaves_a_folder_a_rerun_and_resume_handle(
+    tiny_file, tmp_path, capsys, monkeypatch
+):
+    out = tmp_path / "cut"
+    with monkeypatch.context() as m:
+        m.setattr(Engine, "compile", _interrupt)
+        assert evolve(tiny_file, out) == 130
+    err = capsys.readouterr().err
+    assert f"nothing saved; start again with: mjx-biped evolve {tiny_file} --quiet --no-mcap --out {out}" in err
+    assert [p.name for p in out.iterdir()] == ["config.toml"]
+    assert evolve(tiny_file, out) == 0  # the plain rerun the hint names
+    assert checkpoint.generations(out / "checkpoints")[-1] == 4
+    cut2 = tmp_path / "cut2"
+    with monkeypatch.context() as m:
+        m.setattr(Engine, "compile", _interrupt)
+        assert evolve(tiny_file, cut2) == 130
+    capsys.readouterr()
+    assert main(["evolve", str(tiny_file), "--out", str(cut2), "--no-mcap", "--resume"]) == 0
+    assert "holds no checkpoint (stopped before its first generation): starting afresh" in capsys.readouterr().out
+    assert files(cut2)["history.csv"].count(b"\n") == 5
+
+
+def test_an_interrupt_after_a_checkpoint_names_the_resume_command(finished, tiny_file, tmp_path, capsys):
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    (out / "summary.json").unlink()
+    checkpoint.path_for(out / "checkpoints", 4).unlink()  # back at generation 2: unfinished
+    assert evolve(tiny_file, out) == 2
+    assert f"holds this run, unfinished; continue it: mjx-biped evolve {tiny_file} --resume --quiet" in (
+        capsys.readouterr().err
+    )
+    assert evolve(tiny_file, out, "--resume") == 0
+
+
+def _without_digest(path, exp) -> None:
+    """Write the checkpoint again as a checkpoint of before code digests (no meta.code_sha256)."""
+    k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
+    template = evolution.engine_for(exp).init(k_ga, exp.initial_population(k_init))
+    state, history, meta = checkpoint.load(path, template)
+    meta = {k: v for k, v in meta.items() if k not in ("format", "code_sha256")}
+    checkpoint.save(path, state, history, meta)
+
+
+def test_resume_refuses_changed_or_unknown_code_unless_allowed(finished, tiny_file, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    last = checkpoint.path_for(out / "checkpoints", 4)
+    exp = experiment.load(tiny_file)
+    assert checkpoint.peek(last)[0]["code_sha256"] == resume_checks.digest(exp)
+    with monkeypatch.context() as m:
+        m.setattr(resume_checks, "digest", lambda exp: "f" * 16)
+        assert evolve(tiny_file, out, "--resume") == 2
+    err = capsys.readouterr().err
+    assert "--resume: the simulation or fitness code changed since the checkpoint" in err and "f" * 16 in err
+    assert "pass --allow-code-change to continue it anyway" in err
+    _without_digest(last, exp)
+    assert evolve(tiny_file, out, "--resume") == 2
+    assert "predates code digests: whether the simulation or fitness code changed is unknown" in capsys.readouterr().err
+    assert main(["evolve", str(tiny_file), "--out", str(out), "--no-mcap", "--resume", "--allow-code-change"]) == 0
+    assert "--allow-code-change: the checkpoint" in capsys.readouterr().out
+
+
+def test_a_population_change_on_resume_is_a_config_error_before_any_compile(finished, tiny_file, tmp_path, capsys,
+                                                                             monkeypatch):  # fmt: skip
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    monkeypatch.setattr(evolution, "engine_for", lambda exp: pytest.fail("built an engine"))
+    assert evolve(tiny_file, out, "--resume", "--set", "run.population=32") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert (
+        err[-1].startswith("error: run.population: the checkpoint") and "holds 16 genomes, the experiment 32" in err[-1]
+    )
