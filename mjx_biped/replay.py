@@ -6,8 +6,9 @@ the backend that wrote the log (the logger re-simulates on CPU) fitness, every t
 metric, the gait metrics derived from them (`gait.gait_metrics`, recomputed and compared
 with the logged `/summary` gait), and every trajectory frame must be bit-identical; on another backend, or on
 native MuJoCo (float64, `native.rollout`), the trajectory must agree within
-`NATIVE_TOLERANCE` (measured: 3.6e-5 m/rad qpos, 2.1e-3 qvel for PD standing under the
-seed's push over 3 s; see results/replay.md).
+`NATIVE_TOLERANCE` over each scenario's `window` (until a fall or the feet's contacts differ;
+measured on standing and walking logs in results/replay.md). On every backend the GA's own
+score must reproduce (`ga_check`).
 """
 
 from __future__ import annotations
@@ -24,15 +25,17 @@ from mjx_biped.champion import RunSpec
 from mjx_biped.controllers import Controller
 from mjx_biped.episode import broadcast
 from mjx_biped.errors import BipedError, LogError
-from mjx_biped.ga.reproduce import reproduces, tolerance
+from mjx_biped.ga.reproduce import ABS_TOL, REL_TOL, reproduces, tolerance
 from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
 from mjx_biped.provenance import code_digest, package_versions
 
 BACKENDS = ("mjx", "native")
-# float32 MJX against float64 native MuJoCo, frames where both are standing
-NATIVE_TOLERANCE = {"qpos": 1e-3, "qvel": 0.05, "fall_time": 0.02}
+# float32 MJX against float64 native MuJoCo over each scenario's `window` (until either falls or the
+# feet's contacts differ); the state's tolerance grows by *_per_s a second: float32 rounding adds up
+# along a walk (measured in results/replay.md: 8.5 mm by 3 s for the hand walker, within 1e-3 standing)
+NATIVE_TOLERANCE = {"qpos": 1e-3, "qpos_per_s": 0.01, "qvel": 0.05, "qvel_per_s": 0.5, "fall_time": 0.02}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,25 +163,62 @@ def _numbers(v):
     return {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}.get(v, v) if isinstance(v, str) else v
 
 
+def window(a: dict, b: dict) -> tuple[int, str]:
+    """Frames [0, end) where two simulators of one episode are comparable, and why it ends ("end",
+    "fall": either falls, "contacts": the feet's contacts first differ, a discrete event after which
+    float32 and float64 part by more than rounding). Frame 0 is skipped for contacts: MJX records
+    them before the first step, the native peer after it."""
+    both = np.asarray(a["alive"], bool) & np.asarray(b["alive"], bool)
+    differ = np.any(np.asarray(a["contacts"], bool) != np.asarray(b["contacts"], bool), axis=-1)
+    differ[0] = False
+    stop = ~both | differ
+    if not stop.any():
+        return len(both), "end"
+    end = int(np.argmax(stop))
+    return end, ("fall" if not both[end] else "contacts")
+
+
 def _close(trajs, logged_traj, alive, fall_time, log: RunLog, g: int) -> list[Check]:
-    """Within NATIVE_TOLERANCE: fall outcome, fall time, qpos/qvel while both stand."""
+    """Within NATIVE_TOLERANCE over each scenario's `window`: qpos/qvel (a tolerance that grows
+    with time), and the fall outcome and time where the window reaches the fall or the end."""
     s = log.get(g).summary
     logged_alive = np.array([bool(v) for v in s["metrics"]["alive"]])
     logged_fall = np.array([number(v, "summary.metrics.fall_time") for v in s["metrics"]["fall_time"]])
-    checks = [Check("fall outcome", bool(np.array_equal(alive, logged_alive)), f"alive {alive.tolist()}, "
-                    f"logged {logged_alive.tolist()}")]  # fmt: skip
-    dfall = float(np.max(np.abs(fall_time - logged_fall)))
     tol = NATIVE_TOLERANCE
-    checks.append(
-        Check("fall time", dfall <= tol["fall_time"], f"max diff {dfall:.3g} s (tolerance {tol['fall_time']})")
-    )
-    for k in ("qpos", "qvel"):
-        worst = 0.0
-        for a, b in zip(trajs, logged_traj, strict=True):
-            both = np.asarray(a["alive"], bool) & np.asarray(b["alive"], bool)
-            if both.any():
-                worst = max(worst, float(np.max(np.abs(np.asarray(a[k])[both] - np.asarray(b[k])[both]))))
-        checks.append(Check(k, worst <= tol[k], f"max diff {worst:.3g} (tolerance {tol[k]})"))
+    worst = {"qpos": (0.0, 0.0, 0.0), "qvel": (0.0, 0.0, 0.0)}  # (diff / tolerance, diff, time)
+    spans, judged, after = [], [], []
+    for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)):
+        end, why = window(a, b)
+        t = np.asarray(b["time"], np.float64)[:end]
+        spans.append((float(t[-1]) if end else 0.0, why, e))
+        for k in worst:
+            d = np.max(np.abs(np.asarray(a[k])[:end] - np.asarray(b[k])[:end]), axis=-1) if end else np.zeros(0)
+            if d.size:
+                r = d / (tol[k] + tol[f"{k}_per_s"] * t)
+                i = int(np.argmax(r))
+                worst[k] = max(worst[k], (float(r[i]), float(d[i]), float(t[i])))
+        if why == "contacts":  # past a discrete divergence the outcomes need not agree: reported only
+            after.append(f"s{e} (MJX {'stands' if logged_alive[e] else f'falls at {logged_fall[e]:.3f} s'}, native "
+                         f"{'stands' if alive[e] else f'falls at {fall_time[e]:.3f} s'})")  # fmt: skip
+        else:
+            judged.append(e)
+    total = float(np.asarray(logged_traj[0]["time"])[-1])
+    short = min(spans)
+    whys = {w: sum(1 for x in spans if x[1] == w) for w in ("end", "fall", "contacts")}
+    where = (f"compared 0-{short[0]:.2f} s of {total:.2f} s in s{short[2]} (shortest: until {short[1]}), "
+             f"{len(spans)} scenario(s) ending at: " + ", ".join(f"{w} {n}" for w, n in whys.items() if n))  # fmt: skip
+    j = np.array(judged, int)
+    same = bool(np.array_equal(alive[j], logged_alive[j]))
+    skipped = f"; not compared after the contacts differ: {', '.join(after[:4])}" + (" ..." if len(after) > 4 else "")
+    checks = [Check("fall outcome", same, f"alive {alive[j].tolist()}, logged {logged_alive[j].tolist()} in "
+                    f"{len(j)} scenario(s) compared to their fall or end" + (skipped if after else ""))]  # fmt: skip
+    fell = j[~alive[j] | ~logged_alive[j]]
+    dfall = float(np.max(np.abs(fall_time[fell] - logged_fall[fell]))) if fell.size else 0.0
+    checks.append(Check("fall time", dfall <= tol["fall_time"], f"max diff {dfall:.3g} s over {fell.size} "
+                        f"compared fall(s) (tolerance {tol['fall_time']} s)"))  # fmt: skip
+    for k, (r, d, t) in worst.items():
+        checks.append(Check(k, r <= 1.0, f"max diff {d:.3g} at {t:.2f} s (tolerance {tol[k]} + {tol[f'{k}_per_s']}"
+                            f"/s x t); {where}"))  # fmt: skip
     return checks
 
 
@@ -200,8 +240,34 @@ def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
     return False, None, {}, _scenarios(r.alive, r.fall_time), trajs, checks
 
 
-def replay(log: RunLog, generation: int | None = None, backend: str = "mjx") -> ReplayResult:
-    """Re-simulate generation `generation` (default: the last complete one) and check it."""
+def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing: bool = False) -> Check:
+    """The GA's own score of the champion (`/champion`) against its replayed fitness (on native, which
+    gives none, the logged re-simulation), by `ga.reproduce`'s rule. A champion the run flagged as
+    not reproducing fails unless `allow_not_reproducing`; a flag the numbers contradict always fails."""
+    gen = log.get(g)
+    ga = number(gen.champion["fitness"], "champion.fitness")
+    resim = number(gen.summary["fitness"], "summary.fitness") if replayed is None else replayed
+    ok, flagged_ok = reproduces(ga, resim), bool(gen.champion.get("reproduces", logged_reproduces(gen.summary)))
+    what = "replayed" if replayed is not None else "logged re-simulation"
+    detail = (f"generation {g}: GA score {ga!r}, {what} {resim!r} (tolerance {tolerance(ga):.3g}: "
+              f"max({REL_TOL:g} |GA|, {ABS_TOL:g}))")  # fmt: skip
+    if ok != flagged_ok:
+        return Check("GA score", False, f"{detail}: {'reproduces' if ok else 'does not reproduce'}, but the log "
+                     f"says it {'does' if flagged_ok else 'does not'}")  # fmt: skip
+    if ok:
+        return Check("GA score", True, f"{detail}: reproduces")
+    if allow_not_reproducing:
+        return Check("GA score", True, f"{detail}: does not reproduce, as flagged at run time "
+                     "(accepted: --allow-not-reproducing)")  # fmt: skip
+    return Check("GA score", False, f"{detail}: does not reproduce (flagged at run time; its result is the "
+                 "re-simulation; --allow-not-reproducing accepts it)")  # fmt: skip
+
+
+def replay(
+    log: RunLog, generation: int | None = None, backend: str = "mjx", allow_not_reproducing: bool = False
+) -> ReplayResult:
+    """Re-simulate generation `generation` (default: the last complete one) and check it, the GA's
+    score included (`ga_check`)."""
     if backend not in BACKENDS:
         raise LogError(f"--backend: {backend!r}; valid: {', '.join(BACKENDS)}")
     gen = log.get(generation)
@@ -214,6 +280,7 @@ def replay(log: RunLog, generation: int | None = None, backend: str = "mjx") -> 
                        f"{int(spec.scenarios.force.shape[0])}")  # fmt: skip
     run = _mjx if backend == "mjx" else _native
     exact, fit, terms, scen, trajs, checks = run(log, spec, biped if backend == "mjx" else nm, ctrl, g, logged_traj)
+    checks.append(ga_check(log, g, fit, allow_not_reproducing))
     return ReplayResult(g, backend, exact, gen.summary, fit, terms, scen, trajs, checks)
 
 
@@ -276,5 +343,6 @@ def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
             lines.append(gait_line(sc["gait"]))
     kind = "bit-identical" if r.exact else "within tolerance"
     for c in r.checks:
-        lines.append(f"  check {c.name} ({kind}): {'ok' if c.ok else 'FAILED'}: {c.detail}")
+        how = "ga.reproduce" if c.name == "GA score" else kind
+        lines.append(f"  check {c.name} ({how}): {'ok' if c.ok else 'FAILED'}: {c.detail}")
     return lines

@@ -22,7 +22,7 @@ def test_mjx_replay_is_bit_identical(log):
     for g in (None, 0):
         r = replay.replay(log, g, "mjx")
         assert r.exact and r.ok, r.checks
-        assert [c.name for c in r.checks] == ["fitness", "terms", "metrics", "gait", "trajectory"]
+        assert [c.name for c in r.checks] == ["fitness", "terms", "metrics", "gait", "trajectory", "GA score"]
         assert r.fitness == log.get(r.generation).summary["fitness"]
     assert r.generation == 0 and replay.replay(log).generation == 2  # default: the last complete one
 
@@ -64,6 +64,18 @@ def test_native_replay_is_within_tolerance(log):
     assert [s["alive"] for s in r.scenarios] == [True, True]
 
 
+def test_native_window_ends_at_a_fall_or_a_contact_divergence():
+    frames = 6
+    a = {"alive": np.ones(frames, bool), "contacts": np.ones((frames, 2), bool)}
+    b = {"alive": np.ones(frames, bool), "contacts": np.ones((frames, 2), bool)}
+    b["contacts"][0] = False  # frame 0: MJX records contacts before the first step
+    assert replay.window(a, b) == (frames, "end")
+    b["contacts"][4, 1] = False
+    assert replay.window(a, b) == (4, "contacts")
+    a["alive"][2:] = False
+    assert replay.window(a, b) == (2, "fall")
+
+
 def test_replay_cli(log, capsys, tmp_path):
     assert main(["replay", str(shared_log().parent)]) == 0
     out = capsys.readouterr().out
@@ -94,6 +106,43 @@ def test_replay_cli_exits_1_on_a_mismatch(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "check fitness (bit-identical): FAILED" in captured.out
     assert "replay does not match the log (fitness)" in captured.err
+
+
+class _WrongGA(ChampionLogger):
+    """Logs generation 0's GA score 0.5 above what its champion scores: a GA that lied."""
+
+    def generation(self, record):
+        wrong = record.fitness + 0.5 if record.generation == 0 else record.fitness
+        super().generation(dataclasses.replace(record, fitness=wrong))
+
+
+def test_replay_fails_when_the_ga_score_does_not_reproduce(tmp_path, capsys):
+    path = tmp_path / layout.LOG_NAME
+    write_log(path, 1, logger=_WrongGA)
+    log = read_log(path)
+    ga, resim = log.get(0).champion["fitness"], log.get(0).summary["fitness"]
+    assert abs(ga - resim - 0.5) < 1e-6  # the writer logged both, and flagged it
+    assert log.get(0).champion["reproduces"] is False
+    assert main(["replay", str(path)]) == 1
+    captured = capsys.readouterr()
+    line = next(x for x in captured.out.splitlines() if "check GA score" in x)
+    assert "FAILED" in line and "generation 0" in line and repr(ga) in line and repr(resim) in line
+    assert "replay does not match the log (GA score)" in captured.err
+    # the re-simulation itself replays bit for bit: accepted when the user says so
+    assert main(["replay", str(path), "--allow-not-reproducing"]) == 0
+    assert "accepted: --allow-not-reproducing" in capsys.readouterr().out
+
+
+def test_replay_fails_when_the_ga_score_contradicts_its_flag(log):
+    """A /champion score tampered after the run (its flag still says it reproduces) fails, flag or not."""
+    g = log.get(1)
+    ga = g.champion["fitness"]
+    wrong = dataclasses.replace(g, champion={**g.champion, "fitness": ga - 0.02 * abs(ga) - 1e-3})
+    tampered = dataclasses.replace(log, generations={**log.generations, 1: wrong})
+    for allow in (False, True):
+        c = replay.replay(tampered, 1, allow_not_reproducing=allow).checks[-1]
+        assert c.name == "GA score" and not c.ok and "but the log says it does" in c.detail
+    assert replay.replay(log, 1).checks[-1].ok  # untampered: within tolerance (here equal)
 
 
 def test_plot_cli(tmp_path, capsys):

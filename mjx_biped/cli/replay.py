@@ -1,7 +1,8 @@
 """`mjx-biped replay RUN.mcap`: re-simulate a logged champion from the log alone and check it.
 
 Exit 0: the replay matches the log (bit-identical on MJX on the writing backend, within
-tolerance on native MuJoCo); 1: it does not; 2: the log is missing, damaged or not ours.
+tolerance on native MuJoCo) and reproduces the GA's own score (`ga.reproduce`); 1: it does not;
+2: the log is missing, damaged or not ours.
 """
 
 from __future__ import annotations
@@ -18,6 +19,11 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     p.add_argument("log", help="a champions.mcap, or the run directory holding one")
     p.add_argument("--generation", type=int, default=None, help="generation to replay (default: the last complete)")
     p.add_argument("--backend", choices=("mjx", "native"), default="mjx")
+    p.add_argument(
+        "--allow-not-reproducing", action="store_true",
+        help="accept a champion the run flagged as not reproducing its GA score alone (its result is the "
+        "re-simulation); without it, replay fails on one",
+    )  # fmt: skip
     p.add_argument("--render", metavar="OUT", default=None, help="write a video of the replay (.gif or .mp4)")
     p.add_argument("--plot", metavar="OUT.png", default=None, help="plot joint angles and torques of the replay")
     p.add_argument("--scenario", type=int, default=0, help="scenario to render/plot (default 0)")
@@ -40,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None and not args.plot.endswith(".png"):
         raise ConfigError(f"--plot: expected a .png path, got {args.plot!r}")
     log = read_log(args.log)
-    result = replay.replay(log, args.generation, args.backend)
+    result = replay.replay(log, args.generation, args.backend, args.allow_not_reproducing)
     for line in replay.summary_lines(log, result):
         print(line)
     n = len(result.trajectories)
