@@ -74,6 +74,30 @@ def foot_forces(biped: Biped, data: mjx.Data) -> jnp.ndarray:
     return jnp.sum(jnp.where(is_foot, per_contact[:, None], 0.0), axis=0)
 
 
+def ground_force(biped: Biped, data: mjx.Data) -> jnp.ndarray:
+    """Total force (N) the floor exerts on the feet, [horizontal x, vertical z], world frame.
+
+    From the same constraint solution as `foot_forces`: each foot contact's force decoded to
+    its contact frame as `mujoco.mj_contactForce` does (pyramidal: normal = sum of the edge
+    forces, tangent i = mu_i (f_2i - f_2i+1)), rotated to the world and signed as acting on the
+    foot. This is the exact ground reaction of the step, not an estimate from accelerations."""
+    impl = getattr(data, "_impl", data)
+    con = impl.contact
+    if biped.config.cone == "elliptic":
+        local = impl.efc_force[con.efc_address[:, None] + jnp.arange(CONDIM)]
+    else:
+        edges = impl.efc_force[con.efc_address[:, None] + jnp.arange(2 * (CONDIM - 1))]
+        tangent = (edges[:, 0::2] - edges[:, 1::2]) * con.friction[:, : CONDIM - 1]
+        local = jnp.concatenate([jnp.sum(edges, axis=-1, keepdims=True), tangent], axis=-1)
+    world = jnp.einsum("cij,ci->cj", con.frame, local)  # frame rows: normal, tangent 1, tangent 2
+    feet = jnp.array(biped.foot_geoms)
+    # the frame's normal points from geom1 to geom2, and the force pushes geom2 along it
+    sign = jnp.where(jnp.any(con.geom[:, 1:2] == feet, axis=1), 1.0, -1.0)
+    on_foot = jnp.any(con.geom[:, :, None] == feet, axis=(1, 2))
+    total = jnp.sum(jnp.where(on_foot[:, None], sign[:, None] * world, 0.0), axis=0)
+    return total[jnp.array([0, 2])]
+
+
 def foot_contacts(biped: Biped, data: mjx.Data) -> jnp.ndarray:
     """Boolean [left, right]: is that foot on the ground (normal force above contact_force)."""
     cfg = biped.config

@@ -17,7 +17,7 @@ from mujoco import mjx
 
 from mjx_biped import controllers as ctl
 from mjx_biped import feet
-from mjx_biped.coords import apply_torques, foot_contacts, foot_forces, seed_state
+from mjx_biped.coords import apply_torques, foot_contacts, foot_forces, ground_force, seed_state
 from mjx_biped.disturbance import Push
 from mjx_biped.episode_types import EpisodeConfig, Metrics, Trajectory, initial_metrics
 from mjx_biped.errors import ConfigError
@@ -37,7 +37,7 @@ class _Carry:
     flight: jnp.ndarray  # int32 steps with both feet off the ground
     feet: feet.FootState
     prev_com: jnp.ndarray  # (2,)
-    prev_vel: jnp.ndarray  # (2,) COM velocity over the previous step
+    slip_anchor: jnp.ndarray  # (2,) each foot's rolling-free x (`_rolled_x`) where it last touched down
     torque: jnp.ndarray
     n_alive: jnp.ndarray  # int32 steps alive: time_alive = n_alive * dt, exact (no float32 drift)
 
@@ -54,6 +54,14 @@ def initial_data(biped: Biped, qpos: jnp.ndarray | None = None, qvel: jnp.ndarra
 
 def _com(data: mjx.Data) -> jnp.ndarray:
     return data.subtree_com[1, jnp.array([0, 2])]
+
+
+def _rolled_x(biped: Biped, feet_x: jnp.ndarray, x: jnp.ndarray) -> jnp.ndarray:
+    """Each foot's ankle x minus r * calf angle: constant while the foot sphere rolls without sliding.
+
+    The sphere turns with its calf (angle x[0], x[3] about +y), and rolling at rate w moves its
+    centre by r w (v = w x r at the contact point is zero)."""
+    return feet_x - biped.config.foot_radius * x[jnp.array([0, 3])]
 
 
 def _fallen(biped: Biped, cfg: EpisodeConfig, d: mjx.Data, flight: jnp.ndarray) -> jnp.ndarray:
@@ -94,16 +102,17 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     com = _com(d_new)
     vel = (com - c.prev_com) / dt
     vx = vel[0]
-    # ground reaction = M a_com - M g - push (planar Newton; finite-difference acceleration).
-    # subtree_com after mjx.step is that of the step's start, so this acceleration is the one
-    # the previous step's forces produced: subtract the previous step's push.
-    acc = (vel - c.prev_vel) / dt
+    # the floor's force on the feet in this step's constraint solution (not M a_com - push:
+    # a finite-difference acceleration lags an impulsive push by a step and books it as ground force)
+    grf_h, grf_v = ground_force(biped, d_new)
     mass = TOTAL_MASS
-    grf_h = mass * acc[0] - pushes.at(t - dt, dt)
-    grf_v = mass * (acc[1] + GRAVITY)
     any_step = jnp.any(stepped)
     heights = d.site_xpos[jnp.array(biped.ankle_sites), 2] - biped.config.foot_radius
-    slip = jnp.max(jnp.where(contacts, jnp.abs(feet_x - feet_state.anchor), 0.0))
+    # slip: how far the sphere's rolling-free x moved since touchdown; rolling alone moves the
+    # ankle by r * (calf rotation) with no sliding at the contact
+    rolled = _rolled_x(biped, feet_x, x)
+    slip_anchor = jnp.where(touchdown, rolled, c.slip_anchor)
+    slip = jnp.max(jnp.where(contacts, jnp.abs(rolled - slip_anchor), 0.0))
     angles_err = jnp.max(jnp.abs(x[:6]))
     unsettled = (angles_err > cfg.settle_angle) | (jnp.max(jnp.abs(x[6:])) > cfg.settle_rate)
     shortfall = jnp.minimum(heights - cfg.swing_clearance, 0.0)
@@ -140,7 +149,8 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         last_step_time=jnp.where(live & any_step, t, m.last_step_time),
         step_length_sum=add(m.step_length_sum, jnp.sum(jnp.where(stepped, feet_x - feet_x[::-1], 0.0))),
     )
-    return _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, vel, acting, c.n_alive + live)
+    n_alive = c.n_alive + live
+    return _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, slip_anchor, acting, n_alive)
 
 
 def _frame(biped: Biped, c: _Carry) -> Trajectory:
@@ -181,6 +191,7 @@ def episode(
     com = _com(d)
     m = initial_metrics(ok, cfg.duration, com, x)
     contacts = foot_contacts(biped, d)
+    feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
     c = _Carry(
         d,
         ctl.init_state(x, d.time),
@@ -188,9 +199,9 @@ def episode(
         contacts,
         contacts,
         jnp.int32(0),
-        feet.initial(d.site_xpos[jnp.array(biped.ankle_sites), 0]),
+        feet.initial(feet_x),
         com,
-        jnp.zeros(2),
+        _rolled_x(biped, feet_x, x),
         jnp.zeros(6),
         jnp.int32(0),
     )

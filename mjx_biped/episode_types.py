@@ -78,7 +78,7 @@ class Metrics:
     pitch_rate_sq: jnp.ndarray  # integral of torso pitch rate^2
     speed_err_sq: jnp.ndarray  # integral of (target_speed - com vx)^2
     swing_clear_sq: jnp.ndarray  # integral of swing-foot clearance shortfall^2
-    grf_h_sq: jnp.ndarray  # integral of horizontal ground force^2 (from COM acceleration)
+    grf_h_sq: jnp.ndarray  # integral of horizontal ground force^2 (the contact solution's, on the feet)
     grf_v_err_sq: jnp.ndarray  # integral of (vertical ground force - body weight)^2
     contact_time: jnp.ndarray  # (2,) s each foot on the ground
     touchdowns: jnp.ndarray  # (2,) int
@@ -87,7 +87,7 @@ class Metrics:
     com: jnp.ndarray  # (2,) COM x, z at the end (or at the fall)
     com_max_dev: jnp.ndarray  # max |COM x - COM x at start|
     com_path: jnp.ndarray  # COM x path length
-    foot_slip: jnp.ndarray  # max horizontal drift of a foot while it stays on the ground
+    foot_slip: jnp.ndarray  # max sliding of a foot on the ground since its touchdown (rolling excluded)
     last_unsettled: jnp.ndarray  # last time the pose was not settled
     final_state: jnp.ndarray  # (12,) seed state at the end (or at the fall)
     work: jnp.ndarray  # J: integral of sum_j |torque_j x rate_j| (seed rates: ankle = absolute calf rate)
