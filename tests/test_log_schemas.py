@@ -98,8 +98,10 @@ def test_validation_is_strict_and_checks_base64():
     bad = copy.deepcopy(traj)
     bad["fields"]["qpos"]["data"] = "not base64!"
     bad["fields"]["qpos"]["dtype"] = "float64"
+    bad["fields"]["qpos"]["shape"][0] = 151.0  # JSON Schema would count it an integer; a shape is not
     bad["extra"] = 1
     found = "\n".join(schema_check.errors(bad, layout.schema(name)))
+    assert "$.fields.qpos.shape[0]: 151.0 is not of type 'integer' (type)" in found
     assert "$.fields.qpos.data: not valid base64 (contentEncoding)" in found
     assert "$.fields.qpos.dtype: 'float64' is not one of" in found and "'extra' was unexpected" in found
     assert "extra" not in "\n".join(schema_check.errors(bad, layout.schema(name), strict=False))
@@ -206,9 +208,14 @@ def test_a_format_1_log_still_reads_and_replays():
     assert log.format == layout.LEGACY_FORMAT and log.start_time_ns == 0 and sorted(log.generations) == [0, 1]
     g1 = log.get(1)
     assert g1.champion["stats"]["fitness_mean"] == "-inf" and g1.champion["stats"]["fitness_std"] == "nan"
-    assert g1.champion["controller"]["duration"] == ["inf"] and len(log.trajectories(1)) == 1
+    assert g1.champion["controller"]["duration"] == ["inf"] and log.trajectories(1)[0]["qpos"].shape == (5, 7)
+    got, want = replay.champion_controller(log, 1), ctl.pd([1200.0, 900.0, 700.0], [110.0, 90.0, 70.0])
+    for k in ("K", "target", "bias", "duration", "ramp"):
+        assert np.array_equal(np.asarray(getattr(got, k)), np.asarray(getattr(want, k))), k
+    # bit for bit while the simulation code is the one that wrote it (its code_sha256); replay notes a change
     r = replay.replay(log, 1)
-    assert r.ok and r.exact, [c for c in r.checks if not c.ok]
+    changed = any("code changed" in n for n in replay.version_notes(log))
+    assert r.exact and (r.ok or changed), [c for c in r.checks if not c.ok]
 
 
 def test_a_format_1_log_is_not_resumed(tmp_path):

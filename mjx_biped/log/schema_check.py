@@ -1,9 +1,10 @@
 """Schema checks: messages against JSON Schemas (`jsonschema`), schemas against what viewers parse.
 
 `errors`/`check` validate with `jsonschema` (Draft 2020-12, which the vendored schemas are
-written for), asserting `contentEncoding: base64` (an annotation only in the standard), and
-with `strict` rejecting properties a schema does not declare (JSON Schema allows them; here
-they are typos): every object schema without `additionalProperties` gets `false`.
+written for), asserting `contentEncoding: base64` (an annotation only in the standard),
+counting only JSON integers (not 1.0) as `integer`, and with `strict` rejecting properties a
+schema does not declare (JSON Schema allows them; here they are typos): every object schema
+without `additionalProperties` gets `false`.
 
 `viewer_problems` is the rule of the JSON-Schema parser of Foxglove Studio and Lichtblick
 (`packages/mcap-support/src/parseJsonSchema.ts`): a topic whose schema breaks it is dropped.
@@ -33,7 +34,11 @@ def _base64(validator, encoding, value, schema) -> Iterator[jsonschema.Validatio
             yield jsonschema.ValidationError("not valid base64")
 
 
-_Validator = jsonschema.validators.extend(Draft202012Validator, {"contentEncoding": _base64})
+# JSON Schema counts 1.0 as an integer; our integers (shapes, counts, generations) are written as ints
+_TYPES = Draft202012Validator.TYPE_CHECKER.redefine(
+    "integer", lambda _checker, v: isinstance(v, int) and not isinstance(v, bool)
+)
+_Validator = jsonschema.validators.extend(Draft202012Validator, {"contentEncoding": _base64}, type_checker=_TYPES)
 
 
 _SCHEMA_KEYS = ("items", "additionalProperties", "contains", "not", "if", "then", "else")
