@@ -198,7 +198,7 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
     out = tmp_path / "cli"
     assert main(["evolve", str(tiny_file), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "gen 4/4  best" in printed and "steps/s  ETA" in printed
+    assert "gen 3 (4 of 4)  best" in printed and "steps/s  ETA" in printed
     assert "re-simulated alone; GA score" in printed and "does not reproduce" not in printed
     names = {p.name for p in out.iterdir()}
     assert {"config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "checkpoints"} <= names
@@ -221,8 +221,12 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
     assert champ["gene_names"] == list(exp.encoder.gene_names) and len(champ["genome"]) == 6
     assert np.asarray(champ["controller"]["K"]).shape == (1, 6, 12)
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
-    assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet"]) == 2
-    assert "already holds a run; pass --overwrite" in capsys.readouterr().err
+    # the same run again (the README's main job twice): a no-op that says where the results are
+    assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet"]) == 0
+    assert "already holds this run, complete" in capsys.readouterr().out
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet", "--set", "ga.elitism=3"]) == 2
+    capsys.readouterr()
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
     assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet", "--set", "ga.elitism=3", "--resume"]) == 2
     assert "--resume: the experiment differs" in capsys.readouterr().err
@@ -264,11 +268,11 @@ def test_progress_bar_and_lines():
     p.message("note")
     p.close()
     text = buf.getvalue()
-    assert text.startswith("\r[##########..........] gen  5/10  best 1.5  mean 0.5") and "ETA 1m15s" in text
+    assert text.startswith("\r[##########..........] gen  4 ( 5 of 10)  best 1.5  mean 0.5") and "ETA 1m15s" in text
     assert "\nnote\n" in text
     buf = io.StringIO()
     Progress(3, stream=buf, live=False).generation(2, -float("inf"), float("nan"), 1.0, 10.0, 0.0)
-    assert buf.getvalue() == "gen 3/3  best -inf  mean nan  best ever 1  10 steps/s  ETA 0s\n"
+    assert buf.getvalue() == "gen 2 (3 of 3)  best -inf  mean nan  best ever 1  10 steps/s  ETA 0s\n"
 
 
 # ---- champions that do not reproduce alone ----
@@ -352,8 +356,8 @@ def test_a_champion_that_does_not_reproduce_is_flagged_and_kept_out(boosted):
     header = (result.out_dir / "history.csv").read_text().splitlines()[0].split(",")
     assert {"fitness_resim", "reproduces", "time_resim"} <= set(header)
     bad = int(np.flatnonzero(child)[0])
-    assert f"gen {bad + 1}: the champion does not reproduce alone: GA" in printed
-    assert f"gen {best + 1}: the champion does not" not in printed
+    assert f"gen {bad}: the champion does not reproduce alone: GA" in printed
+    assert f"gen {best}: the champion does not" not in printed
 
 
 def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys):
@@ -369,7 +373,10 @@ def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys
         assert gen.champion["fitness"] == gen.summary["ga_fitness"] == h["fitness_best"][g]
         assert gen.champion["best_ever_fitness"] == h["best_ever"][g]
     bad = int(np.flatnonzero(h["reproduces"] == 0)[0])
-    assert main(["replay", str(result.out_dir), "--generation", str(bad)]) == 0  # the re-simulation replays
+    assert main(["replay", str(result.out_dir), "--generation", str(bad)]) == 1  # flagged at run time: refused
+    assert "does not reproduce (flagged at run time" in "".join(capsys.readouterr())
+    # the re-simulation (what the run reports) replays when the flag is accepted explicitly
+    assert main(["replay", str(result.out_dir), "--generation", str(bad), "--allow-not-reproducing"]) == 0
     out = capsys.readouterr().out
     assert "check fitness (bit-identical): ok" in out and "does not reproduce the GA's score" in out
     assert main(["replay", str(result.out_dir), "--generation", str(result.champion["generation"])]) == 0

@@ -150,5 +150,5 @@ def test_cli_writes_a_valid_gains_file(tmp_path, design, capsys):
     assert doc["R_diag"] == np.diag(info["R"]).tolist()
     np.testing.assert_allclose(np.asarray(lqr.load_gains(out).K[0]), info["K_seed"], rtol=1e-6)
     missing = tmp_path / "no" / "such" / "gains.json"
-    assert main(["lqr", "--out", str(missing)]) == 2
-    assert not missing.parent.exists()
+    assert main(["lqr", "--out", str(missing)]) == 0  # --out folders are created, as evolve's are
+    assert lqr.load_gains(missing).K.shape == lqr.load_gains(out).K.shape

@@ -56,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     if args.render is not None:
         _, nm = replay.rebuild(log)[1:]
         used = render.video(nm, traj["qpos"], traj["time"], args.render, fps=args.fps, renderer=args.renderer,
-                            title=f"generation {result.generation}, scenario {args.scenario}")  # fmt: skip
+                            title=f"generation {result.generation}, scenario {args.scenario}",
+                            fall=render.fall_time(traj))  # fmt: skip
         print(f"wrote {args.render} ({used})")
     if args.plot is not None:
         plot.joints(traj, args.plot, title=f"{log.path.name}: generation {result.generation}, "

@@ -278,7 +278,7 @@ def run_evolution(
 
 def _not_reproduced(g: int, ga: float, resim: float) -> str:
     return (
-        f"  gen {g + 1}: the champion does not reproduce alone: GA {number(ga)}, re-simulated {number(resim)} "
+        f"  gen {g}: the champion does not reproduce alone: GA {number(ga)}, re-simulated {number(resim)} "
         f"(tolerance {tolerance(ga):.3g}); reported by its re-simulation, kept out of the hall of fame"
     )
 
