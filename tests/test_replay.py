@@ -147,9 +147,11 @@ def test_replay_fails_when_the_ga_score_contradicts_its_flag(log):
 
 def test_plot_cli(tmp_path, capsys):
     assert main(["plot", str(shared_log()), "--out", str(tmp_path)]) == 0
-    assert (tmp_path / "fitness.png").stat().st_size > 10_000
+    assert (tmp_path / "fitness_generations.png").stat().st_size > 10_000  # never evolve's fitness.png
+    assert not (tmp_path / "fitness.png").exists()
     assert (tmp_path / "joints_g2_s0.png").stat().st_size > 10_000
-    assert main(["plot", str(shared_log()), "--out", str(tmp_path / "nope")]) == 2
+    assert main(["plot", str(shared_log()), "--out", str(tmp_path / "new")]) == 0  # created, as evolve's --out
+    assert (tmp_path / "new" / "fitness_generations.png").is_file()
 
 
 def test_replay_rejects_unknown_backend(log):
