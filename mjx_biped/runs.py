@@ -24,7 +24,8 @@ from mjx_biped.log.layout import LOG_NAME
 
 FILE_MODE = 0o644
 # glob patterns of the files a run (and the CLI around it) writes in its directory; --overwrite removes them
-ARTIFACTS = ("config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "fitness_generations.png", LOG_NAME, "joints_g*_s*.png")
+ARTIFACTS = ("config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "fitness_generations.png",
+             LOG_NAME, "joints_g*_s*.png")  # fmt: skip
 # what a run has written when it stops before its first generation (compiling): no results
 LEFT_BEFORE_FIRST = ("config.toml", LOG_NAME)
 
