@@ -73,4 +73,3 @@ def test_hand_walker_walks_on_for_20_s(load_biped):
     assert m.alive and not m.diverged
     assert g["speed"] >= 0.5 and m.steps >= 25
     assert 0.3 < g["step_length"] < 0.6 and 0.2 < g["step_period"] < 1.0
-

@@ -113,6 +113,7 @@ def test_gait_metrics_of_episodes_are_finite(runs):
         assert all(np.all(np.isfinite(np.asarray(v))) for v in g.values())
         assert np.all(np.asarray(g["steps"]) == 0) and np.all(np.asarray(g["cost_of_transport"]) > 0)
 
+
 _SHAPES = {"torque_sq": (6,), "torque_peak": (6,), "contact_time": (2,), "touchdowns": (2,), "com0": (2,),
            "com": (2,), "final_state": (12,)}  # fmt: skip
 
