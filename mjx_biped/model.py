@@ -18,7 +18,7 @@ from mujoco import mjx
 from mjx_biped.errors import ConfigError
 from mjx_biped.struct import pytree, static_field
 
-# Table 1 of the seed and the course's geometry (../shared/reference/biped-model.md).
+# Table 1 of the seed and the course's geometry (docs/model.md).
 TORSO_MASS, TORSO_I, TORSO_COM, TORSO_LEN = 50.0, 1.5, 0.2868, 0.8
 THIGH_MASS, THIGH_I, THIGH_COM, THIGH_LEN = 5.676, 0.09592, 0.1898, 0.3918
 CALF_MASS, CALF_I, CALF_COM, CALF_LEN = 6.8952, 0.1535, 0.2384, 0.3810
