@@ -6,6 +6,7 @@ no per-frame views, a -inf and a nan in its stats).
 """
 
 import copy
+import dataclasses
 import json
 import math
 import time
@@ -20,7 +21,10 @@ from mcap.reader import make_reader
 from mjx_biped import controllers as ctl
 from mjx_biped import model, replay
 from mjx_biped.errors import LogError
-from mjx_biped.log import ChampionLogger, layout, read_log, schema_check, wire
+from mjx_biped.ga.engine import GenerationStats
+from mjx_biped.ga.history import History
+from mjx_biped.ga.reproduce import Reproduction
+from mjx_biped.log import ChampionLogger, embedded, layout, read_log, schema_check, wire
 from mjx_biped.log.resim import controller_json
 from mjx_biped.log.spec_io import controller_from_dict
 
@@ -46,8 +50,8 @@ def test_every_vendored_schema_is_one_viewers_parse(name):
 
 
 def test_viewer_rule_rejects_what_their_parser_rejects():
-    def problems(field: dict) -> list[str]:
-        return schema_check.viewer_problems({"type": "object", "properties": {"f": field}})
+    def problems(field: dict, embedded: bool = False) -> list[str]:
+        return schema_check.viewer_problems({"type": "object", "properties": {"f": field}}, "$", embedded)
 
     cases = {
         "type must be one type name": {"type": ["number", "string"]},
@@ -66,6 +70,12 @@ def test_viewer_rule_rejects_what_their_parser_rejects():
     assert problems({"oneOf": [{"title": "A", "const": 0}, {"title": "B", "const": 1}]}) == []
     assert problems({"type": "array", "items": {"type": "object", "properties": {"x": {"type": "integer"}}}}) == []
     assert problems({"type": "string", "contentEncoding": "base64"}) == []
+    # a map of values described by additionalProperties alone: valid, but in a log its keys are not shown
+    only = {"type": "object", "properties": {}, "additionalProperties": {"type": "number"}}
+    assert problems(only) == [] and "$.f: a map with only additionalProperties" in problems(only, True)[0]
+    assert problems({**only, "properties": {"time": {"type": "number"}}}, True) == []
+    in_list = {"type": "array", "items": {"type": "object", "properties": {"m": only}}}
+    assert "$.f[].m: a map" in problems(in_list, True)[0]
     # the format-1 schemas broke it: union types for non-finite floats, K/target/bias nested
     old = "\n".join(schema_check.viewer_problems(layout.schema("mjx_biped.Champion", layout.LEGACY_FORMAT)))
     for what in ("$.fitness: type must be one type name", "$.controller.K: arrays of arrays", "$.genome[]"):
@@ -73,9 +83,14 @@ def test_viewer_rule_rejects_what_their_parser_rejects():
 
 
 def test_a_fresh_log_embeds_only_schemas_viewers_parse():
-    embedded = _embedded(test_log.shared_log())
-    assert set(embedded) == set(layout.SCHEMAS.values())
-    assert {n: schema_check.viewer_problems(s) for n, s in embedded.items()} == {n: [] for n in embedded}
+    got = _embedded(test_log.shared_log())
+    assert set(got) == set(layout.SCHEMAS.values())
+    assert {n: schema_check.viewer_problems(s, embedded=True) for n, s in got.items()} == {n: [] for n in got}
+    # the vendored schemas leave their maps to additionalProperties: the log declares the keys
+    assert schema_check.viewer_problems(layout.schema("mjx_biped.Fitness"), embedded=True)
+    assert "fitness_mean" in got["mjx_biped.Fitness"]["properties"]["stats"]["properties"]
+    assert "time" in got["mjx_biped.EpisodeSummary"]["properties"]["terms"]["properties"]
+    assert "fall_time" in got["mjx_biped.Champion"]["properties"]["metrics"]["properties"]
 
 
 def test_committed_logs_embed_only_schemas_viewers_parse():
@@ -83,8 +98,65 @@ def test_committed_logs_embed_only_schemas_viewers_parse():
     files = sorted(ROOT.glob("results/**/*.mcap"))
     assert files, "no committed logs found"
     bad = {f"{f.relative_to(ROOT)}: {n}": p for f in files for n, s in _embedded(f).items()
-           if (p := schema_check.viewer_problems(s))}  # fmt: skip
+           if (p := schema_check.viewer_problems(s, embedded=True))}  # fmt: skip
     assert not bad, "\n".join(f"{k}: {v[0]} (+{len(v) - 1})" for k, v in bad.items())
+
+
+# ---- every key a message carries is declared in its channel's embedded schema ----
+
+_PY = {"boolean": (bool,), "integer": (int,), "number": (int, float), "string": (str,), "object": (dict,),
+       "array": (list,)}  # fmt: skip
+
+
+def _undeclared(value, schema: dict, path: str, out: set[str]) -> None:
+    """Add to `out` each path of `value` its schema lacks or types otherwise (indices as [])."""
+    if "oneOf" in schema:  # the viewers' numeric enum
+        if isinstance(value, bool) or value not in [a["const"] for a in schema["oneOf"]]:
+            out.add(f"{path}: {value!r} is none of the enum")
+        return
+    t = schema.get("type")
+    if not isinstance(value, _PY.get(t, ())) or (isinstance(value, bool) and t != "boolean"):
+        out.add(f"{path}: {type(value).__name__} is not {t!r}")
+    elif t == "object":
+        props = schema.get("properties", {})
+        for k, v in value.items():
+            _undeclared(v, props[k], f"{path}.{k}", out) if k in props else out.add(f"{path}.{k}: not declared")
+    elif t == "array":
+        for v in value:
+            _undeclared(v, schema["items"], f"{path}[]", out)
+
+
+def test_every_key_of_every_message_is_declared_with_its_type():
+    bad, topics = set(), set()
+    with open(test_log.shared_log(), "rb") as f:
+        reader = make_reader(f)
+        channels = {c.topic for c in reader.get_summary().channels.values()}
+        parsed = {}
+        for schema, channel, message in reader.iter_messages():
+            s = parsed.get(schema.id) or parsed.setdefault(schema.id, json.loads(schema.data))
+            _undeclared(json.loads(message.data), s, channel.topic, bad)
+            topics.add(channel.topic)
+    assert topics == channels and layout.FITNESS in topics and "/s1/joints" in topics
+    assert not bad, sorted(bad)[:20]
+
+
+def test_the_declared_stats_are_those_a_run_hands_its_loggers():
+    terms = tuple(test_log.make_spec().objective.fitness.weights)
+    z = np.zeros(1)
+    stats = GenerationStats(z, z, z, z, z, z, z, np.zeros((1, 3)), *({t: z for t in terms} for _ in range(3)), None)
+    cols = History().extend(stats, 1.0, z, Reproduction(z, z.astype(bool), {t: z for t in terms}, z))
+    assert tuple(cols) == embedded.stats_keys(terms)
+
+
+def test_the_writer_refuses_a_key_its_schema_lacks(tmp_path):
+    spec = test_log.make_spec()
+    rec = test_log.make_record(0, spec, model.load(spec.biped))
+    lg = ChampionLogger(tmp_path / layout.LOG_NAME, record_dt=test_log.RECORD_DT, scene_scenarios=0)
+    lg.start(spec, model.mjcf(spec.biped), "", {})
+    with pytest.raises(LogError, match=r"/champion: \$\.stats\.typo not declared in the log's schema"):
+        lg.generation(dataclasses.replace(rec, stats={**rec.stats, "typo": 1.0}))
+    with pytest.raises(LogError, match="map stats has no known keys"):
+        embedded.specialized(layout.schema("mjx_biped.Champion"), {"terms": ()})
 
 
 # ---- validation with jsonschema ----

@@ -91,12 +91,14 @@ _SCALARS = {"boolean", "string", "number", "integer"}
 _UNIONS = ("anyOf", "allOf", "not", "if", "$ref", "patternProperties")
 
 
-def viewer_problems(schema: dict, path: str = "$") -> list[str]:
+def viewer_problems(schema: dict, path: str = "$", embedded: bool = False) -> list[str]:
     """Why the viewers' parser would reject `schema` (empty: accepted): every object schema
     has `type: "object"` and `properties`; every property is single-typed (one `type` string,
     no `null`), or a `oneOf` of numeric `const`s (an enum); no `anyOf`/`allOf`/`$ref` unions;
     `contentEncoding` only `base64`, and not on array items; array items are scalars or objects,
-    never arrays. `additionalProperties` maps are held to the same rule."""
+    never arrays. `additionalProperties` maps are held to the same rule. `embedded` (a schema a
+    log embeds, which viewers show): also a map described by `additionalProperties` alone, with
+    no key declared in `properties`, since viewers would list none of its keys."""
     out: list[str] = []
     if schema.get("type") != "object":
         return [f'{path}: expected type "object", got {json.dumps(schema.get("type"))}']
@@ -105,13 +107,15 @@ def viewer_problems(schema: dict, path: str = "$") -> list[str]:
     fields = dict(schema.get("properties") or {})
     extra = schema.get("additionalProperties")
     if isinstance(extra, dict):
+        if embedded and not fields:
+            out.append(f"{path}: a map with only additionalProperties, which viewers ignore: declare its keys")
         fields["*"] = extra  # ignored by the viewers (undeclared fields), kept to the same rule
     for name, field in fields.items():
-        out += _field_problems(field, f"{path}.{name}")
+        out += _field_problems(field, f"{path}.{name}", embedded)
     return out
 
 
-def _field_problems(field: Any, where: str) -> list[str]:
+def _field_problems(field: Any, where: str, embedded: bool) -> list[str]:
     if not isinstance(field, dict):
         return [f"{where}: a field schema must be an object"]
     unions = [k for k in _UNIONS if k in field]
@@ -130,7 +134,7 @@ def _field_problems(field: Any, where: str) -> list[str]:
         ok = enc is None or (t == "string" and enc == "base64")
         return [] if ok else [f"{where}: contentEncoding {json.dumps(enc)} is not supported"]
     if t == "object":
-        return viewer_problems(field, where)
+        return viewer_problems(field, where, embedded)
     if t == "array":
         items = field.get("items")
         if not isinstance(items, dict):
@@ -139,12 +143,12 @@ def _field_problems(field: Any, where: str) -> list[str]:
         if it == "array":
             return [f"{where}: arrays of arrays are not supported (flatten, or wrap in objects)"]
         if it == "object":
-            return viewer_problems(items, f"{where}[]")
+            return viewer_problems(items, f"{where}[]", embedded)
         if not isinstance(it, str) or it not in _SCALARS:
             return [f"{where}[]: item type must be one scalar or object type name, got {json.dumps(it)}"]
         if "contentEncoding" in items:
             return [f"{where}[]: contentEncoding on array items is not supported"]
-        return _field_problems(items, f"{where}[]")
+        return _field_problems(items, f"{where}[]", embedded)
     return [f"{where}: type {json.dumps(t)} is not supported"]
 
 

@@ -18,7 +18,8 @@ GA's score (`ga.reproduce`). `/champion` and `/summary` carry the gait metrics o
 and of the re-simulated episodes (`frames.gait_dict`).
 
 Messages are built in their logical form and written as `wire.encode` maps them (format
-`layout.FORMAT`: single-typed, no nested arrays, what Foxglove and Lichtblick parse). Log
+`layout.FORMAT`: single-typed, no nested arrays, what Foxglove and Lichtblick parse); the
+embedded schemas declare every key of their maps (`embedded`), a message with another is a LogError. Log
 times start at the run's wall-clock start (`start_time_ns`, recorded once in `/run` and the
 metadata; a resumed log keeps its own), the only wall-clock value in the file.
 """
@@ -39,7 +40,7 @@ from mjx_biped.champion import ChampionRecord, GenerationSink, RunSpec
 from mjx_biped.episode import Metrics
 from mjx_biped.errors import LogError
 from mjx_biped.ga.reproduce import reproduces
-from mjx_biped.log import frames, layout, wire
+from mjx_biped.log import embedded, frames, layout, wire
 from mjx_biped.log.reader import RunLog, read_log
 from mjx_biped.log.resim import Resim, Resimulator, controller_json
 from mjx_biped.log.resume import check_resumable, copy_generations
@@ -133,9 +134,11 @@ class ChampionLogger(GenerationSink):
             **{str(k): str(v) for k, v in metadata.items()},
         }
         w.add_metadata(layout.METADATA, meta)
-        self._channels, self._schema_of = {}, {}
+        self._channels, self._schema_of = {}, {}  # schemas: maps' keys declared for viewers (`embedded`)
+        texts = embedded.schema_texts(self._spec.objective.fitness.weights)
+        self._declared = {n: json.loads(t) for n, t in texts.items() if t != layout.schema_text(n)}
         for topic, schema_name in layout.SCHEMAS.items():
-            sid = w.register_schema(schema_name, "jsonschema", layout.schema_text(schema_name).encode())
+            sid = w.register_schema(schema_name, "jsonschema", texts[schema_name].encode())
             topics = [topic.format(e=e) for e in self._lanes] if "{e}" in topic else [topic]
             for t in topics:
                 self._channels[t] = w.register_channel(t, "json", sid)
@@ -275,7 +278,12 @@ class ChampionLogger(GenerationSink):
 
     def _put(self, topic: str, ns: int, msg: dict) -> None:
         # messages are plain JSON values already (jsonable'd where a value may be non-finite)
-        out = wire.encode(self._schema_of[topic], msg)
+        name = self._schema_of[topic]
+        out = wire.encode(name, msg)
+        if name in self._declared:  # the schema was fixed at start: a key it lacks would not be plottable
+            bad = embedded.undeclared(out, self._declared[name])
+            if bad:
+                raise LogError(f"{topic}: {', '.join(bad[:5])} not declared in the log's schema (see log.embedded)")
         data = json.dumps(out, separators=(",", ":"), allow_nan=False).encode()
         self._writer.add_message(self._channels[topic], log_time=ns, data=data, publish_time=ns)
         self._count += 1
