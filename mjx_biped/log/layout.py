@@ -7,6 +7,7 @@ written as its own chunk(s), ending with a `/generation_end` marker, and fsynced
 Every message is JSON (`message_encoding="json"`) with a JSON Schema
 (`encoding="jsonschema"`) vendored in `schemas/`, in the subset that Foxglove's and
 Lichtblick's parsers accept (`schema_check.viewer_problems`; `wire` maps our messages to it).
+A log embeds these with the keys of their maps declared (`embedded`); readers validate with these.
 
 Format: `FORMAT` (metadata `log_format`, `/run.format`); a log without it is `LEGACY_FORMAT`,
 whose `mjx_biped.*` schemas are the `*.v1.json` files (union types, nested arrays).

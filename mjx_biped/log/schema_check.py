@@ -7,7 +7,8 @@ schema does not declare (JSON Schema allows them; here they are typos): every ob
 without `additionalProperties` gets `false`.
 
 `viewer_problems` is the rule of the JSON-Schema parser of Foxglove Studio and Lichtblick
-(`packages/mcap-support/src/parseJsonSchema.ts`): a topic whose schema breaks it is dropped.
+(`packages/mcap-support/src/parseJsonSchema.ts`): a topic whose schema breaks it is dropped;
+for an embedded schema, also a map whose keys it does not declare (viewers would not list them).
 """
 
 from __future__ import annotations
