@@ -1,8 +1,10 @@
 """Shared fixtures: one biped model per session (MJX compiles are the expensive part)."""
 
+import jax
 import pytest
 
 from mjx_biped import model
+from mjx_biped.ga import evolution
 
 
 @pytest.fixture(scope="session")
@@ -13,3 +15,17 @@ def biped():
 @pytest.fixture(scope="session")
 def native_model():
     return model.native_model(model.BipedConfig())
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _free_compiled_programs():
+    """Drop every compiled program after each test module.
+
+    On the CPU each compiled rollout holds ~2750 memory mappings (measured: 1126 -> 3279 ->
+    6037 ... after each of 4 compiles, back to 1152 after `jax.clear_caches`), and Linux allows
+    65530 per process (vm.max_map_count): some 23 live executables and XLA's compiler aborts
+    ("Fatal Python error: Aborted" in backend_compile), which is how the full suite died late
+    in tests/test_walking_metrics.py."""
+    yield
+    evolution._engine.cache_clear()
+    jax.clear_caches()

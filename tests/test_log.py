@@ -30,7 +30,7 @@ from mjx_biped.champion import ChampionRecord, RunSpec
 from mjx_biped.cli.main import main
 from mjx_biped.episode import EpisodeConfig
 from mjx_biped.errors import ConfigError, LogError
-from mjx_biped.log import ChampionLogger, frames, layout, read_log, schema_check, spec_io
+from mjx_biped.log import ChampionLogger, embedded, frames, layout, read_log, schema_check, spec_io
 from mjx_biped.log.resim import Resimulator
 from mjx_biped.provenance import code_digest
 
@@ -256,7 +256,8 @@ def test_every_message_matches_its_schema():
         seen = {}
         for schema, channel, message in reader.iter_messages():
             assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
-            assert schema.data.decode() == layout.schema_text(schema.name)
+            # the vendored schema with this run's map keys declared (embedded.py)
+            assert schema.data.decode() == embedded.schema_texts(make_spec().objective.fitness.weights)[schema.name]
             seen[channel.topic] = schema.name
             json.loads(message.data)
         assert seen[layout.SCENE] == "foxglove.SceneUpdate" and seen[layout.TRANSFORMS] == "foxglove.FrameTransforms"
