@@ -15,7 +15,7 @@ from mjx_biped.errors import ConfigError
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     """One MJX compile: B=4, 0.05 s episodes, native on at B=4; solver 1/2 compiles fastest."""
-    out = tmp_path_factory.mktemp("bench") / "bench.json"
+    out = tmp_path_factory.mktemp("bench") / "new" / "bench.json"  # --out folders are created
     argv = ["bench", "--batch", "4", "--duration", "0.05", "--native-batch", "4", "--repeats", "2"]
     rc = main(argv + ["--native-repeats", "1", "--iterations", "1", "--ls-iterations", "2", "--out", str(out)])
     return rc, out
@@ -55,11 +55,6 @@ def test_bad_arguments_exit_2(argv, tmp_path, capsys):
     assert main(["bench", *argv, "--out", str(out)]) == 2
     assert "error: --" in capsys.readouterr().err
     assert not out.exists()  # nothing half-written
-
-
-def test_out_directory_must_exist(tmp_path, capsys):
-    assert main(["bench", "--batch", "4", "--out", str(tmp_path / "missing" / "x.json")]) == 2
-    assert "--out" in capsys.readouterr().err
 
 
 def test_malformed_solver_pair_is_a_usage_error():

@@ -232,7 +232,9 @@ def test_cli_writes_the_run_and_never_replaces_it(tiny_file, tmp_path, capsys):
     assert "--resume: the experiment differs" in capsys.readouterr().err
     assert main(["evolve", str(tiny_file), "--out", str(out), "--quiet", "--overwrite"]) == 0
     assert (out / "history.csv").read_text() != before["history.csv"].decode()  # rewritten (wall times)
-    assert main(["evolve", str(tiny_file), "--out", str(tmp_path / "none"), "--quiet", "--resume"]) == 2
+    # --resume where nothing was saved yet starts afresh, and says so
+    assert main(["evolve", str(tiny_file), "--out", str(tmp_path / "none"), "--resume"]) == 0
+    assert "holds no checkpoint" in "".join(capsys.readouterr()) and (tmp_path / "none" / "summary.json").is_file()
 
 
 def test_resume_and_overwrite_together_is_an_error(tiny_file, tmp_path):
