@@ -49,6 +49,14 @@ def test_top_level_errors_are_one_line(capsys):
         assert e.value.code == 2 and err.count("\n") == 1 and err.startswith("mjx-biped: error: ")
 
 
+def test_top_level_help_says_what_the_tool_does(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert e.value.code == 0 and "genetic algorithms" in out and "COMMAND --help" in out
+    assert "add_parser" not in out and all(cmd in out for cmd in COMMANDS)  # no developer docstring
+
+
 @pytest.mark.parametrize("cmd", COMMANDS)
 def test_help_has_a_description_and_every_default(cmd):
     sp = _subparser(cmd)

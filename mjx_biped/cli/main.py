@@ -85,7 +85,9 @@ def commands() -> dict[str, object]:
 
 def parser() -> Parser:
     """The parser of every subcommand; each has a description (its module's first line if none)."""
-    p = Parser(prog="mjx-biped", description=__doc__.split("\n")[0])
+    p = Parser(prog="mjx-biped", description="Evolve controllers for the seed's planar biped in MuJoCo MJX: "
+               "GPU/JAX genetic algorithms, batched episodes, MCAP champion logs and replay. "
+               "`mjx-biped COMMAND --help` for each command.")  # fmt: skip
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     p.subcommands = {}
     for name, mod in commands().items():
