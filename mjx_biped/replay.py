@@ -6,7 +6,7 @@ the backend that wrote the log (the logger re-simulates on CPU) fitness, every t
 metric, the gait metrics derived from them (`gait.gait_metrics`, recomputed and compared
 with the logged `/summary` gait), and every trajectory frame must be bit-identical; on another backend, or on
 native MuJoCo (float64, `native.rollout`), the trajectory must agree within
-`NATIVE_TOLERANCE` over each scenario's `window` (until a fall or the feet's contacts differ;
+`replay_native.NATIVE_TOLERANCE` over each scenario's `window` (until a fall or the feet's contacts differ;
 measured on standing and walking logs in results/replay.md). On every backend the GA's own
 score must reproduce (`ga_check`).
 """
@@ -30,12 +30,9 @@ from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
 from mjx_biped.provenance import code_digest, package_versions
+from mjx_biped.replay_native import compare
 
 BACKENDS = ("mjx", "native")
-# float32 MJX against float64 native MuJoCo over each scenario's `window` (until either falls or the
-# feet's contacts differ); the state's tolerance grows by *_per_s a second: float32 rounding adds up
-# along a walk (measured in results/replay.md: 8.5 mm by 3 s for the hand walker, within 1e-3 standing)
-NATIVE_TOLERANCE = {"qpos": 1e-3, "qpos_per_s": 0.01, "qvel": 0.05, "qvel_per_s": 0.5, "fall_time": 0.02}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -163,63 +160,11 @@ def _numbers(v):
     return {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}.get(v, v) if isinstance(v, str) else v
 
 
-def window(a: dict, b: dict) -> tuple[int, str]:
-    """Frames [0, end) where two simulators of one episode are comparable, and why it ends ("end",
-    "fall": either falls, "contacts": the feet's contacts first differ, a discrete event after which
-    float32 and float64 part by more than rounding). Frame 0 is skipped for contacts: MJX records
-    them before the first step, the native peer after it."""
-    both = np.asarray(a["alive"], bool) & np.asarray(b["alive"], bool)
-    differ = np.any(np.asarray(a["contacts"], bool) != np.asarray(b["contacts"], bool), axis=-1)
-    differ[0] = False
-    stop = ~both | differ
-    if not stop.any():
-        return len(both), "end"
-    end = int(np.argmax(stop))
-    return end, ("fall" if not both[end] else "contacts")
-
-
 def _close(trajs, logged_traj, alive, fall_time, log: RunLog, g: int) -> list[Check]:
-    """Within NATIVE_TOLERANCE over each scenario's `window`: qpos/qvel (a tolerance that grows
-    with time), and the fall outcome and time where the window reaches the fall or the end."""
     s = log.get(g).summary
     logged_alive = np.array([bool(v) for v in s["metrics"]["alive"]])
     logged_fall = np.array([number(v, "summary.metrics.fall_time") for v in s["metrics"]["fall_time"]])
-    tol = NATIVE_TOLERANCE
-    worst = {"qpos": (0.0, 0.0, 0.0), "qvel": (0.0, 0.0, 0.0)}  # (diff / tolerance, diff, time)
-    spans, judged, after = [], [], []
-    for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)):
-        end, why = window(a, b)
-        t = np.asarray(b["time"], np.float64)[:end]
-        spans.append((float(t[-1]) if end else 0.0, why, e))
-        for k in worst:
-            d = np.max(np.abs(np.asarray(a[k])[:end] - np.asarray(b[k])[:end]), axis=-1) if end else np.zeros(0)
-            if d.size:
-                r = d / (tol[k] + tol[f"{k}_per_s"] * t)
-                i = int(np.argmax(r))
-                worst[k] = max(worst[k], (float(r[i]), float(d[i]), float(t[i])))
-        if why == "contacts":  # past a discrete divergence the outcomes need not agree: reported only
-            after.append(f"s{e} (MJX {'stands' if logged_alive[e] else f'falls at {logged_fall[e]:.3f} s'}, native "
-                         f"{'stands' if alive[e] else f'falls at {fall_time[e]:.3f} s'})")  # fmt: skip
-        else:
-            judged.append(e)
-    total = float(np.asarray(logged_traj[0]["time"])[-1])
-    short = min(spans)
-    whys = {w: sum(1 for x in spans if x[1] == w) for w in ("end", "fall", "contacts")}
-    where = (f"compared 0-{short[0]:.2f} s of {total:.2f} s in s{short[2]} (shortest: until {short[1]}), "
-             f"{len(spans)} scenario(s) ending at: " + ", ".join(f"{w} {n}" for w, n in whys.items() if n))  # fmt: skip
-    j = np.array(judged, int)
-    same = bool(np.array_equal(alive[j], logged_alive[j]))
-    skipped = f"; not compared after the contacts differ: {', '.join(after[:4])}" + (" ..." if len(after) > 4 else "")
-    checks = [Check("fall outcome", same, f"alive {alive[j].tolist()}, logged {logged_alive[j].tolist()} in "
-                    f"{len(j)} scenario(s) compared to their fall or end" + (skipped if after else ""))]  # fmt: skip
-    fell = j[~alive[j] | ~logged_alive[j]]
-    dfall = float(np.max(np.abs(fall_time[fell] - logged_fall[fell]))) if fell.size else 0.0
-    checks.append(Check("fall time", dfall <= tol["fall_time"], f"max diff {dfall:.3g} s over {fell.size} "
-                        f"compared fall(s) (tolerance {tol['fall_time']} s)"))  # fmt: skip
-    for k, (r, d, t) in worst.items():
-        checks.append(Check(k, r <= 1.0, f"max diff {d:.3g} at {t:.2f} s (tolerance {tol[k]} + {tol[f'{k}_per_s']}"
-                            f"/s x t); {where}"))  # fmt: skip
-    return checks
+    return [Check(*c) for c in compare(trajs, logged_traj, alive, fall_time, logged_alive, logged_fall)]
 
 
 def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
