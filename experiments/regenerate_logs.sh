@@ -17,7 +17,7 @@ for name in "${drawn[@]}"; do  # the GIF is marked at a fall and ends soon after
   dir=results/walking/$name gif=walk.gif
   [[ $name == walk_hand ]] && gif=walk_hand.gif
   rm -f "$dir/$gif" "$dir/joints.png"
-  mjx-biped replay "$dir/champions.mcap" --render "$dir/$gif" --plot "$dir/joints.png" > /dev/null
+  mjx-biped replay "$dir/champions.mcap" --render "$dir/$gif" --fps 10 --plot "$dir/joints.png" > /dev/null
 done
 python3 results/videos/make_videos.py
 python3 experiments/walking_table.py results/walking/*/

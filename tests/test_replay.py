@@ -157,3 +157,10 @@ def test_plot_cli(tmp_path, capsys):
 def test_replay_rejects_unknown_backend(log):
     with pytest.raises(LogError, match="--backend"):
         replay.replay(log, None, "warp")
+
+
+def test_replay_gif_marks_the_metrics_fall_time_not_a_frame():
+    from mjx_biped.cli.replay import _fall
+
+    assert _fall({"alive": False, "fall_time": 4.742}) == 4.742  # the frames are 20 ms apart: 4.76
+    assert _fall({"alive": True, "fall_time": 5.0}) is None

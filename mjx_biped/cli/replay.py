@@ -37,6 +37,11 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     return p
 
 
+def _fall(scenario: dict) -> float | None:
+    """The replayed episode's exact fall time (metrics, not the nearest recorded frame); None if it stood."""
+    return None if scenario["alive"] else scenario["fall_time"]
+
+
 def run(args: argparse.Namespace) -> int:
     from mjx_biped import plot, render, replay
     from mjx_biped.log import read_log
@@ -57,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         _, nm = replay.rebuild(log)[1:]
         used = render.video(nm, traj["qpos"], traj["time"], args.render, fps=args.fps, renderer=args.renderer,
                             title=f"generation {result.generation}, scenario {args.scenario}",
-                            fall=render.fall_time(traj))  # fmt: skip
+                            fall=_fall(result.scenarios[args.scenario]))  # fmt: skip
         print(f"wrote {args.render} ({used})")
     if args.plot is not None:
         plot.joints(traj, args.plot, title=f"{log.path.name}: generation {result.generation}, "

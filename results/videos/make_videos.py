@@ -111,7 +111,7 @@ def main() -> None:
     subprocess.run([*mjx, "plot", str(HERE / "evolved_pd.mcap"), "--out", str(HERE)], check=True)
     for dup in HERE.glob("joints_g*_s0.png"):  # the same plot as evolved_pd_joints.png
         dup.unlink()
-    (HERE / "fitness.png").replace(HERE / "evolved_pd_fitness.png")
+    (HERE / "fitness_generations.png").replace(HERE / "evolved_pd_fitness.png")  # plot never writes fitness.png
 
 
 if __name__ == "__main__":
