@@ -124,14 +124,6 @@ def stick_frames(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, widt
     return out
 
 
-def fall_time(traj: dict[str, np.ndarray]) -> float | None:
-    """When a recorded trajectory fell: the time of its first frame not alive; None if it stood."""
-    alive = np.asarray(traj.get("alive", []), bool)
-    if alive.size == 0 or alive.all():
-        return None
-    return float(np.asarray(traj["time"])[int(np.argmin(alive))])
-
-
 def until_fall(time: np.ndarray, fall: float | None, margin: float = FALL_MARGIN) -> np.ndarray:
     """Indices of the frames to show: all, or those up to `margin` s after the fall."""
     time = np.asarray(time, np.float64)
@@ -187,7 +179,8 @@ def video(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, out: str | 
           width: int = 320, height: int = 240, title: str = "", renderer: str = "auto",
           fall: float | None = None) -> str:  # fmt: skip
     """Write a video of the qpos frames (F, nq) at times (F,); returns which renderer drew it.
-    With `fall` (s; `fall_time(traj)`), the video is labelled from then on and ends FALL_MARGIN later."""
+    With `fall` (s: the episode's fall time, from its metrics) it is labelled from then on and ends
+    FALL_MARGIN later."""
     check_output(out)
     if renderer not in RENDERERS:
         raise ConfigError(f"--renderer: {renderer!r}; valid: {', '.join(RENDERERS)}")

@@ -108,9 +108,7 @@ def test_replay_cli_renders(tmp_path, capsys):
 
 def test_a_fall_is_labelled_and_ends_the_video_soon_after(tmp_path):
     q, t = _swaying(201)  # 2 s every 10 ms
-    alive = t < 0.5
-    fall = render.fall_time({"time": t, "alive": alive})
-    assert fall == 0.5 and render.fall_time({"time": t, "alive": np.ones_like(alive)}) is None
+    fall = 0.5
     full, cut = tmp_path / "full.gif", tmp_path / "cut.gif"
     render.video(model.native_model(), q, t, full, fps=20, renderer="stick")
     render.video(model.native_model(), q, t, cut, fps=20, renderer="stick", fall=fall)
