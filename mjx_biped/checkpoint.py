@@ -23,14 +23,14 @@ import jax
 import numpy as np
 
 from mjx_biped.errors import LogError
-from mjx_biped.ga.history import TIMING
 from mjx_biped.ga.state import GAState
+from mjx_biped.history import TIMING
 
-FORMAT = "mjx-biped-ga-checkpoint/1"
+FORMAT = "mjx-biped-ga-checkpoint/2"  # 2: elites kept apart with their evaluation
 NAME_RE = re.compile(r"^gen_(\d{6,})\.npz$")
 # what `run_evolution` keeps in a checkpoint's meta (and reads back on resume), with its JSON types
 META: dict[str, type | tuple[type, ...]] = {"generation": int, "fingerprint": str, "wall_s": (int, float), "name": str}
-# every history has these columns (ga.history); each fitness term adds <term>_champion, _mean and _std
+# every history has these columns (mjx_biped.history); each fitness term adds <term>_champion, _mean and _std
 HISTORY_COLUMNS = (
     "generation",
     "fitness_best",
@@ -39,6 +39,9 @@ HISTORY_COLUMNS = (
     "invalid",
     "best_ever",
     "sigma_mean",
+    "diversity",
+    "on_bound",
+    "evaluated",
     *TIMING,
 )
 
@@ -103,15 +106,19 @@ def load(path: str | os.PathLike, template: GAState) -> tuple[GAState, dict[str,
 
 
 def peek(path: str | os.PathLike) -> tuple[dict, tuple[int, ...]]:
-    """(meta, shape of state.population) of a checkpoint, without a template: what resume checks
-    against the experiment before building or compiling anything."""
+    """(meta, (N, G): the pool, elites and population to evaluate) of a checkpoint, without a template:
+    what resume checks against the experiment before building or compiling anything."""
     path = Path(path)
     data, meta = _read(path)
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise LogError(f"{path}: not a {FORMAT} file")
-    if "state.population" not in data:
-        raise LogError(f"{path}: state.population is missing")
-    return meta, tuple(int(n) for n in data["state.population"].shape)
+    for name in ("state.population", "state.elites.genomes"):
+        if name not in data:
+            raise LogError(f"{path}: {name} is missing")
+    pop, elites = data["state.population"].shape, data["state.elites.genomes"].shape
+    if len(pop) != 2 or len(elites) != 2 or pop[1] != elites[1]:
+        raise LogError(f"{path}: state.population {list(pop)} and state.elites.genomes {list(elites)} do not stack")
+    return meta, (int(pop[0] + elites[0]), int(pop[1]))
 
 
 def _read(path: Path) -> tuple[dict[str, np.ndarray], Any]:

@@ -25,12 +25,12 @@ from mjx_biped.champion import RunSpec
 from mjx_biped.controllers import Controller
 from mjx_biped.episode import broadcast
 from mjx_biped.errors import BipedError, LogError
-from mjx_biped.ga.reproduce import ABS_TOL, REL_TOL, reproduces, tolerance
 from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
 from mjx_biped.provenance import code_digest, package_versions
 from mjx_biped.replay_native import compare
+from mjx_biped.reproduce import ABS_TOL, REL_TOL, reproduces, tolerance
 
 BACKENDS = ("mjx", "native")
 
@@ -187,7 +187,7 @@ def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
 
 def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing: bool = False) -> Check:
     """The GA's own score of the champion (`/champion`) against its replayed fitness (on native, which
-    gives none, the logged re-simulation), by `ga.reproduce`'s rule. A champion the run flagged as
+    gives none, the logged re-simulation), by `mjx_biped.reproduce`'s rule. A champion the run flagged as
     not reproducing fails unless `allow_not_reproducing`; a flag the numbers contradict always fails."""
     gen = log.get(g)
     ga = number(gen.champion["fitness"], "champion.fitness")
@@ -256,7 +256,7 @@ def gait_line(g: dict[str, float]) -> str:
 
 def logged_reproduces(summary: dict) -> bool:
     """Whether a generation's re-simulation reproduced the GA's score (as logged, or as
-    `ga.reproduce` judges the logged numbers in a log written before the check)."""
+    `mjx_biped.reproduce` judges the logged numbers in a log written before the check)."""
     if "reproduces" in summary:
         return bool(summary["reproduces"])
     ga, resim = number(summary["ga_fitness"], "summary.ga_fitness"), number(summary["fitness"], "summary.fitness")
@@ -288,6 +288,6 @@ def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
             lines.append(gait_line(sc["gait"]))
     kind = "bit-identical" if r.exact else "within tolerance"
     for c in r.checks:
-        how = "ga.reproduce" if c.name == "GA score" else kind
+        how = "mjx_biped.reproduce" if c.name == "GA score" else kind
         lines.append(f"  check {c.name} ({how}): {'ok' if c.ok else 'FAILED'}: {c.detail}")
     return lines

@@ -14,8 +14,8 @@ from pathlib import Path
 from mjx_biped import checkpoint
 from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.experiment import Experiment
-from mjx_biped.ga.history import History
 from mjx_biped.ga.state import GAState
+from mjx_biped.history import History
 from mjx_biped.provenance import code_digest
 from mjx_biped.runs import RunDir
 

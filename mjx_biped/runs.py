@@ -19,7 +19,7 @@ import numpy as np
 
 from mjx_biped import checkpoint
 from mjx_biped.errors import ConfigError, LogError
-from mjx_biped.ga.history import History
+from mjx_biped.history import History
 from mjx_biped.log.layout import LOG_NAME
 
 FILE_MODE = 0o644

@@ -3,8 +3,7 @@
 import jax
 import pytest
 
-from mjx_biped import model
-from mjx_biped.ga import evolution
+from mjx_biped import model, run_loop
 
 
 @pytest.fixture(scope="session")
@@ -27,5 +26,5 @@ def _free_compiled_programs():
     ("Fatal Python error: Aborted" in backend_compile), which is how the full suite died late
     in tests/test_walking_metrics.py."""
     yield
-    evolution._engine.cache_clear()
+    run_loop.clear_engines()
     jax.clear_caches()

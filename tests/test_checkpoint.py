@@ -12,7 +12,7 @@ import pytest
 from mjx_biped import checkpoint
 from mjx_biped.errors import LogError
 from mjx_biped.ga import Engine, GAOptions, from_score
-from mjx_biped.ga.history import History
+from mjx_biped.history import History
 
 G = 5
 
@@ -20,7 +20,11 @@ G = 5
 @pytest.fixture(scope="module")
 def eng() -> Engine:
     score = from_score(lambda g: -jnp.sum(g**2, axis=1))
-    return Engine(GAOptions(self_adaptive=True), np.full(G, -3.0), np.full(G, 3.0), np.ones(G), score)
+    structure = GAOptions(self_adaptive=True).structure(12, G)
+    return Engine(structure, np.full(G, -3.0), np.full(G, 3.0), np.ones(G), score)
+
+
+P = GAOptions(self_adaptive=True).params(G)
 
 
 def run_meta(generation: int, **extra) -> dict:
@@ -39,7 +43,7 @@ def leaves_equal(a, b) -> None:
 
 
 def test_round_trip_is_exact(eng, tmp_path):
-    state, stats = eng.run(start(eng), None, k=3)
+    state, stats = eng.run(start(eng), P, None, k=3)
     hist = History()
     hist.extend(jax.device_get(stats), 123.0, np.arange(3.0))
     path = checkpoint.save(checkpoint.path_for(tmp_path, 3), state, hist.arrays(), run_meta(3, x="y"))
@@ -54,13 +58,13 @@ def test_round_trip_is_exact(eng, tmp_path):
 
 
 def test_resume_equals_uninterrupted(eng, tmp_path):
-    full, full_stats = eng.run(start(eng), None, k=6)
-    half, half_stats = eng.run(start(eng), None, k=3)
+    full, full_stats = eng.run(start(eng), P, None, k=6)
+    half, half_stats = eng.run(start(eng), P, None, k=3)
     hist = History()
     hist.extend(jax.device_get(half_stats), 1.0, np.arange(3.0))
     path = checkpoint.save(checkpoint.path_for(tmp_path, 3), half, hist.arrays(), run_meta(3))
     restored, _, _ = checkpoint.load(path, start(eng))
-    rest, rest_stats = eng.run(restored, None, k=3)
+    rest, rest_stats = eng.run(restored, P, None, k=3)
     leaves_equal(rest, full)
     np.testing.assert_array_equal(
         np.concatenate([np.asarray(half_stats.best), np.asarray(rest_stats.best)]), np.asarray(full_stats.best)
@@ -69,8 +73,9 @@ def test_resume_equals_uninterrupted(eng, tmp_path):
 
 def test_foreign_or_damaged_checkpoints_are_refused(eng, tmp_path):
     path = checkpoint.save(tmp_path / "gen_000001.npz", start(eng), {}, run_meta(0))
-    with pytest.raises(LogError, match=r"state\.population is float32\[12, 5\], the experiment needs float32\[20, 5\]"):
-        checkpoint.load(path, start(eng, n=20))
+    bigger = Engine(GAOptions(self_adaptive=True).structure(20, G), eng.lower, eng.upper, eng.sigma, eng.evaluate)
+    with pytest.raises(LogError, match=r"state\.population is float32\[10, 5\], the experiment needs float32\[18, 5\]"):
+        checkpoint.load(path, start(bigger, n=20))
     damaged = tmp_path / "damaged.npz"
     damaged.write_bytes(path.read_bytes()[:200])
     with pytest.raises(LogError, match="not a readable checkpoint"):
@@ -132,7 +137,7 @@ def test_npy_renamed_or_corrupt_compressed_archive_is_refused(eng, tmp_path):
 @pytest.fixture(scope="module")
 def ran(eng):
     """A state after 3 generations and the history `run_evolution` would checkpoint with it."""
-    state, stats = eng.run(start(eng), None, k=3)
+    state, stats = eng.run(start(eng), P, None, k=3)
     hist = History()
     hist.extend(jax.device_get(stats), 1.0, np.arange(3.0))
     return state, hist.arrays()

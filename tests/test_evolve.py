@@ -21,18 +21,17 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_biped import checkpoint, experiment, model
+from mjx_biped import checkpoint, experiment, model, run_loop
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
 from mjx_biped.evaluate import champion_episodes, score_jit
-from mjx_biped.ga import evolution
 from mjx_biped.ga.engine import Engine
-from mjx_biped.ga.evolution import run_evolution
-from mjx_biped.ga.history import TIMING
-from mjx_biped.ga.problem import biped_evaluate
 from mjx_biped.ga.state import new_state
+from mjx_biped.history import TIMING
 from mjx_biped.log import LOG_NAME, ChampionLogger, read_log
+from mjx_biped.problem import biped_evaluate
 from mjx_biped.progress import Progress
+from mjx_biped.run_loop import run_evolution
 from mjx_biped.runs import RunDir
 
 TINY = """
@@ -260,7 +259,7 @@ def test_overwrite_removes_every_file_of_the_previous_run(tmp_path):
 
 
 def _tiny_state():
-    return new_state(jax.random.PRNGKey(0), np.zeros((2, 3), np.float32), 1)
+    return new_state(jax.random.PRNGKey(0), np.zeros((2, 3), np.float32), 0, 1, ({}, None))
 
 
 def test_progress_bar_and_lines():
@@ -287,9 +286,12 @@ def _boosting_engine(exp) -> Engine:
     the initial population BOOST higher than it scores alone: from generation 1 on, a child that
     stands is the GA's champion, and re-simulated alone it does not reproduce."""
     enc = exp.encoder
-    eng = Engine(exp.ga, enc.lower, enc.upper, enc.sigma(), biped_evaluate(enc, exp.objective), host_hall_of_fame=True)
+    structure = exp.ga.structure(exp.population, enc.size)
+    eng = Engine(
+        structure, enc.lower, enc.upper, enc.sigma(), biped_evaluate(enc, exp.objective), host_hall_of_fame=True
+    )
     k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
-    first = eng.init(k_ga, exp.initial_population(k_init)).population
+    first = eng.init(k_ga, exp.initial_population(k_init), run_loop.context_for(exp)).population
     real = eng.evaluate
 
     def evaluate(context, genomes):
@@ -320,7 +322,7 @@ def boosted(tiny_file, tmp_path_factory):
     logger = _Reusing(out / LOG_NAME, record_dt=exp.log.record_every * exp.biped.timestep)
     buf = io.StringIO()
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(evolution, "engine_for", lambda e: eng)
+        mp.setattr(run_loop, "engine_for", lambda e: eng)
         result = run_evolution(exp, out, sinks=[logger], progress=Progress(exp.generations, stream=buf, live=False))
     return exp, eng, result, logger, buf.getvalue()
 
@@ -329,7 +331,7 @@ def test_a_champion_that_does_not_reproduce_is_flagged_and_kept_out(boosted):
     exp, eng, result, logger, printed = boosted
     h, champions = result.history.columns, result.history.champions
     k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
-    first = np.asarray(eng.init(k_ga, exp.initial_population(k_init)).population)
+    first = np.asarray(eng.init(k_ga, exp.initial_population(k_init), run_loop.context_for(exp)).population)
     child = np.array([not np.any(np.all(c == first, axis=1)) for c in champions])
     assert not child[0] and child.any()  # generation 0 reproduces; a boosted child takes over later
     np.testing.assert_array_equal(h["reproduces"], ~child)
@@ -389,7 +391,7 @@ def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys
 def test_resume_keeps_the_checked_hall_of_fame(boosted, tiny_file, tmp_path):
     exp, eng, result, _, _ = boosted
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(evolution, "engine_for", lambda e: eng)
+        mp.setattr(run_loop, "engine_for", lambda e: eng)
         run_evolution(experiment.load(tiny_file, ["run.generations=2"]), tmp_path / "r")
         resumed = run_evolution(exp, tmp_path / "r", resume=True)
     assert_same_run(result, resumed)

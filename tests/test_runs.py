@@ -9,10 +9,9 @@ import jax
 import pytest
 from test_evolve import TINY
 
-from mjx_biped import checkpoint, experiment
+from mjx_biped import checkpoint, experiment, run_loop
 from mjx_biped import resume as resume_checks
 from mjx_biped.cli.main import main
-from mjx_biped.ga import evolution
 from mjx_biped.ga.engine import Engine
 
 
@@ -100,7 +99,7 @@ def test_an_interrupt_after_a_checkpoint_names_the_resume_command(finished, tiny
 def _without_digest(path, exp) -> None:
     """Write the checkpoint again as a checkpoint of before code digests (no meta.code_sha256)."""
     k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
-    template = evolution.engine_for(exp).init(k_ga, exp.initial_population(k_init))
+    template = run_loop.engine_for(exp).init(k_ga, exp.initial_population(k_init), run_loop.context_for(exp))
     state, history, meta = checkpoint.load(path, template)
     meta = {k: v for k, v in meta.items() if k not in ("format", "code_sha256")}
     checkpoint.save(path, state, history, meta)
@@ -129,7 +128,7 @@ def test_a_population_change_on_resume_is_a_config_error_before_any_compile(fini
                                                                              monkeypatch):  # fmt: skip
     out = tmp_path / "run"
     shutil.copytree(finished, out)
-    monkeypatch.setattr(evolution, "engine_for", lambda exp: pytest.fail("built an engine"))
+    monkeypatch.setattr(run_loop, "engine_for", lambda exp: pytest.fail("built an engine"))
     assert evolve(tiny_file, out, "--resume", "--set", "run.population=32") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert (

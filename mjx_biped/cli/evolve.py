@@ -12,9 +12,9 @@ from mjx_biped import checkpoint, experiment
 from mjx_biped import resume as resume_checks
 from mjx_biped.champion import GenerationSink
 from mjx_biped.errors import ConfigError
-from mjx_biped.ga.evolution import run_evolution
 from mjx_biped.log import LOG_NAME, ChampionLogger
 from mjx_biped.progress import Progress, duration
+from mjx_biped.run_loop import run_evolution
 from mjx_biped.runs import RunDir
 
 DEFAULT_ROOT = "results/runs"

@@ -1,7 +1,7 @@
 """`mjx-biped replay RUN.mcap`: re-simulate a logged champion from the log alone and check it.
 
 Exit 0: the replay matches the log (bit-identical on MJX on the writing backend, within
-tolerance on native MuJoCo) and reproduces the GA's own score (`ga.reproduce`); 1: it does not;
+tolerance on native MuJoCo) and reproduces the GA's own score (`mjx_biped.reproduce`); 1: it does not;
 2: the log is missing, damaged or not ours.
 """
 

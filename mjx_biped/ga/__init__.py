@@ -1,7 +1,26 @@
-"""A genetic algorithm in pure JAX: state pytree, selection, variation, hall of fame, engine."""
+"""A genetic algorithm in pure JAX, generic over flat genomes and fitness arrays.
 
-from mjx_biped.ga.engine import Engine, EvaluateFn, GenerationStats, from_score
+Static `Structure`, traced `Params`, the state pytree, selection, variation, hall of fame,
+and the engine's init / ask / tell. Knows nothing of what it optimises.
+"""
+
+from mjx_biped.ga.engine import Engine, EvaluateFn, from_score
 from mjx_biped.ga.options import GAOptions
-from mjx_biped.ga.state import GAState, HallOfFame, new_state
+from mjx_biped.ga.params import Params, Structure, make_params
+from mjx_biped.ga.state import Elites, GAState, HallOfFame, new_state
+from mjx_biped.ga.stats import GenerationStats
 
-__all__ = ["Engine", "EvaluateFn", "GAOptions", "GAState", "GenerationStats", "HallOfFame", "from_score", "new_state"]
+__all__ = [
+    "Elites",
+    "Engine",
+    "EvaluateFn",
+    "GAOptions",
+    "GAState",
+    "GenerationStats",
+    "HallOfFame",
+    "Params",
+    "Structure",
+    "from_score",
+    "make_params",
+    "new_state",
+]

@@ -1,7 +1,7 @@
-"""The GA's static options: selection, crossover, mutation, elitism, bounds, hall of fame.
+"""The GA's options as an experiment names them, split into static `Structure` and traced `Params`.
 
-Hashable (part of the jit cache key); checked on construction so the engine never sees
-an out-of-range option. Messages name the `ga.` key of an experiment file.
+Hashable; checked on construction so the engine never sees an out-of-range option. Messages
+name the `ga.` key of an experiment file.
 """
 
 from __future__ import annotations
@@ -9,10 +9,13 @@ from __future__ import annotations
 import dataclasses
 
 from mjx_biped.errors import ConfigError
+from mjx_biped.ga.params import Params, Structure, default_taus, make_params
 
 SELECTIONS = ("tournament", "truncation")
 CROSSOVERS = ("uniform", "blx", "none")
 BOUNDS = ("reflect", "clip")
+# the options that are traced (Params): runs differing only in these share a compiled program
+TRACED = ("mutation_rate", "mutation_scale", "crossover_rate", "blx_alpha", "sigma_min", "sigma_max")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -22,7 +25,7 @@ class GAOptions:
     selection: str = "tournament"  # tournament | truncation
     tournament_size: int = 3  # individuals drawn per tournament (with replacement)
     truncation_fraction: float = 0.2  # truncation: parents drawn uniformly from this top fraction
-    elitism: int = 2  # best individuals copied unchanged into the next generation
+    elitism: int = 2  # best individuals kept unchanged (and not evaluated again) into the next generation
     crossover: str = "blx"  # uniform | blx (BLX-alpha) | none
     crossover_rate: float = 0.9  # probability that a child is a crossover (else a copy of parent a)
     blx_alpha: float = 0.5  # BLX-alpha: children drawn from the parents' interval widened by alpha x its width
@@ -65,3 +68,28 @@ class GAOptions:
                 f"ga.truncation_fraction: keeps no parent of a population of {population}, "
                 f"got {self.truncation_fraction}"
             )
+
+    def structure(self, population: int, genes: int) -> Structure:
+        """The static part for a population of N genomes of G genes."""
+        self.check_population(population)
+        return Structure(
+            population=population,
+            genes=genes,
+            elitism=self.elitism,
+            selection=self.selection,
+            tournament_size=self.tournament_size,
+            truncation_count=max(1, round(self.truncation_fraction * population)),
+            crossover=self.crossover,
+            self_adaptive=self.self_adaptive,
+            bounds=self.bounds,
+            hall_of_fame=self.hall_of_fame,
+        )
+
+    def params(self, genes: int) -> Params:
+        """The traced part (self-adaptation rates: Schwefel's for G genes)."""
+        tau_common, tau_gene = default_taus(genes)
+        return make_params(**{k: getattr(self, k) for k in TRACED}, tau_common=tau_common, tau_gene=tau_gene)
+
+    def static(self) -> GAOptions:
+        """These options with every traced one at its default: equal for runs that share a program."""
+        return dataclasses.replace(self, **{k: getattr(GAOptions, k) for k in TRACED})

@@ -1,9 +1,10 @@
 """Making children: uniform and BLX-alpha crossover, Gaussian mutation, bounds.
 
-All functions are pure JAX over (M, G) batches of parents. Step sizes are per gene:
-`scale` (G,) is the encoder's sigma() times the mutation scale; the optional per-child
-multipliers `sigma` (M, G) evolve by the log-normal self-adaptation rule of evolution
-strategies (Schwefel): s' = s exp(tau0 n + tau n_i), tau0 = 1/sqrt(2G), tau = 1/sqrt(2 sqrt(G)).
+All functions are pure JAX over (M, G) batches of parents; kinds come from the static
+`Structure`, rates from the traced `Params`. Step sizes are per gene: `scale` (G,) is the
+per-gene mutation scale; the optional per-child multipliers `sigma` (M, G) evolve by the
+log-normal self-adaptation rule of evolution strategies (Schwefel):
+s' = s exp(tau_common n + tau_gene n_i).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from mjx_biped.ga.options import GAOptions
+from mjx_biped.ga.params import Params, Structure
 
 
 def uniform(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
@@ -20,7 +21,7 @@ def uniform(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray) -> tuple[jnp.ndarray
     return jnp.where(from_a, a, b), from_a
 
 
-def blx(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, alpha: float) -> jnp.ndarray:
+def blx(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, alpha: jnp.ndarray) -> jnp.ndarray:
     """BLX-alpha: each gene uniform in [min - alpha d, max + alpha d], d = |a - b|."""
     lo, hi = jnp.minimum(a, b), jnp.maximum(a, b)
     d = hi - lo
@@ -29,45 +30,48 @@ def blx(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, alpha: float) -> jnp.nda
 
 
 def crossover(
-    key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, sa: jnp.ndarray, sb: jnp.ndarray, options: GAOptions
+    key: jax.Array,
+    a: jnp.ndarray,
+    b: jnp.ndarray,
+    sa: jnp.ndarray,
+    sb: jnp.ndarray,
+    structure: Structure,
+    params: Params,
 ) -> tuple[jnp.ndarray, jnp.ndarray]:
     """(children, their step multipliers): a crossover with probability crossover_rate, else a copy of a.
 
     Uniform children take each gene's multiplier from the parent that gave the gene; BLX
     children take the geometric mean of the parents' multipliers.
     """
-    if options.crossover == "none" or options.crossover_rate == 0:
+    if structure.crossover == "none":
         return a, sa
     k_do, k_x = jax.random.split(key)
-    do = jax.random.bernoulli(k_do, options.crossover_rate, a.shape[:1])[:, None]
-    if options.crossover == "uniform":
+    do = jax.random.bernoulli(k_do, params.crossover_rate, a.shape[:1])[:, None]
+    if structure.crossover == "uniform":
         child, from_a = uniform(k_x, a, b)
         s = jnp.where(from_a, sa, sb)
     else:
-        child = blx(k_x, a, b, options.blx_alpha)
+        child = blx(k_x, a, b, params.blx_alpha)
         s = jnp.sqrt(sa * sb)
     return jnp.where(do, child, a), jnp.where(do, s, sa)
 
 
-def adapt(key: jax.Array, sigma: jnp.ndarray, options: GAOptions) -> jnp.ndarray:
+def adapt(key: jax.Array, sigma: jnp.ndarray, structure: Structure, params: Params) -> jnp.ndarray:
     """Log-normal self-adaptation of step multipliers (M, G), kept within [sigma_min, sigma_max]."""
-    if not options.self_adaptive:
+    if not structure.self_adaptive:
         return sigma
-    g = sigma.shape[-1]
-    tau0, tau = 1.0 / jnp.sqrt(2.0 * g), 1.0 / jnp.sqrt(2.0 * jnp.sqrt(g))
     k0, k1 = jax.random.split(key)
     common = jax.random.normal(k0, sigma.shape[:1] + (1,), sigma.dtype)
     each = jax.random.normal(k1, sigma.shape, sigma.dtype)
-    return jnp.clip(sigma * jnp.exp(tau0 * common + tau * each), options.sigma_min, options.sigma_max)
+    step = jnp.exp(params.tau_common * common + params.tau_gene * each)
+    return jnp.clip(sigma * step, params.sigma_min, params.sigma_max)
 
 
-def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, options: GAOptions) -> jnp.ndarray:
-    """Each gene, with probability mutation_rate, plus N(0, (sigma x scale)^2)."""
-    if options.mutation_rate == 0 or options.mutation_scale == 0:
-        return x
+def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, params: Params) -> jnp.ndarray:
+    """Each gene, with probability mutation_rate, plus N(0, (sigma x scale x mutation_scale)^2)."""
     k_which, k_step = jax.random.split(key)
-    which = jax.random.bernoulli(k_which, options.mutation_rate, x.shape)
-    step = jax.random.normal(k_step, x.shape, x.dtype) * sigma * scale
+    which = jax.random.bernoulli(k_which, params.mutation_rate, x.shape)
+    step = jax.random.normal(k_step, x.shape, x.dtype) * sigma * (params.mutation_scale * scale)
     return x + jnp.where(which, step, 0.0)
 
 

@@ -20,16 +20,16 @@ from typing import Any
 
 from mjx_biped.episode import Metrics
 from mjx_biped.errors import LogError
-from mjx_biped.ga.history import TIMING
+from mjx_biped.history import TIMING
 from mjx_biped.log import layout
 from mjx_biped.log.frames import TRAJECTORY_FIELDS
 
 METRICS = tuple(Metrics.__dataclass_fields__)
 
-# `ga.history.stats_columns` (with a reproduction check), in its order, then `History.extend`'s
+# `history.stats_columns` (with a reproduction check), in its order, then `History.extend`'s
 # timing columns: the `ChampionRecord.stats` a run hands its loggers (tests hold them together)
 _STATS_HEAD = ("generation", "fitness_best", "fitness_mean", "fitness_std", "invalid", "best_ever")
-_STATS_RESIM = ("fitness_resim", "reproduces", "sigma_mean")
+_STATS_RESIM = ("fitness_resim", "reproduces", "sigma_mean", "diversity", "on_bound", "evaluated")
 _TERM_STATS = ("champion", "resim", "mean", "std")
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjx_biped.ga.engine import GenerationStats
-from mjx_biped.ga.reproduce import Reproduction
+from mjx_biped.ga.stats import GenerationStats
+from mjx_biped.reproduce import Reproduction
 
 TIMING = ("steps_per_s", "wall_s")
 
@@ -33,6 +33,9 @@ def stats_columns(stats: GenerationStats, reproduction: Reproduction | None = No
         cols["fitness_resim"] = np.asarray(reproduction.fitness, np.float64)
         cols["reproduces"] = np.asarray(reproduction.reproduces, np.int64)
     cols["sigma_mean"] = np.asarray(stats.sigma_mean, np.float64)
+    cols["diversity"] = np.asarray(stats.diversity, np.float64)
+    cols["on_bound"] = np.asarray(stats.on_bound, np.float64)
+    cols["evaluated"] = np.asarray(stats.evaluated, np.int64)
     for name in stats.terms_champion:
         cols[f"{name}_champion"] = np.asarray(stats.terms_champion[name], np.float64)
         if reproduction is not None:
