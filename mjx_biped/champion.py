@@ -3,17 +3,25 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mjx_biped.controllers import Controller
 from mjx_biped.disturbance import Push
+from mjx_biped.episode import Metrics, Trajectory
 from mjx_biped.evaluate import Objective
 from mjx_biped.model import BipedConfig
 
-if TYPE_CHECKING:
-    from mjx_biped.log.resim import Resim
+
+@dataclasses.dataclass(frozen=True)
+class Resim:
+    """One champion's episodes, re-simulated alone (host numpy values): `log.resim.Resimulator` makes them."""
+
+    fitness: float  # aggregate over scenarios
+    terms: dict[str, float]  # every fitness term, mean over scenarios
+    metrics: Metrics  # (E, ...) leaves
+    trajectory: Trajectory  # (E, F, ...) leaves
+    program: str  # which Resimulator (spec, MJCF, record_every, device) produced it
 
 
 @dataclasses.dataclass(frozen=True)

@@ -26,7 +26,7 @@ from mjx_biped.ga.stats import GenerationStats
 from mjx_biped.history import History
 from mjx_biped.log.resim import Resim, Resimulator
 from mjx_biped.progress import Progress, number
-from mjx_biped.reproduce import Reproduction, check_chunk, tolerance
+from mjx_biped.reproduce import check_chunk, tolerance
 from mjx_biped.run_outputs import champion_doc, controller_arrays, metadata, records, write_outputs
 from mjx_biped.runs import RunDir
 
@@ -38,17 +38,6 @@ class RunResult:
     history: History
     champion: dict  # what champion.json holds
     summary: dict  # what summary.json holds
-
-
-def reproduce_chunk(
-    exp: Experiment, resim: Resimulator, stats: GenerationStats, state: GAState
-) -> tuple[list, list[Resim], Reproduction, GAState]:
-    """Re-simulate a chunk's champions alone and admit those that reproduce to the state's hall
-    of fame: (controllers, re-simulations, checks, state with the new hall of fame)."""
-    controllers = [controller_arrays(exp, g) for g in stats.champion]
-    resims = [resim(c) for c in controllers]
-    rep, hof = check_chunk(stats.best, stats.champion, resims, state.hall_of_fame)
-    return controllers, resims, rep, state.replace(hall_of_fame=hof)
 
 
 class MemberRun:
@@ -118,13 +107,22 @@ class MemberRun:
             sink.start(exp.spec(), model.mjcf(exp.biped), exp.toml(), meta)
             self.started.append(sink)
 
-    def absorb(self, n: int, state: GAState, stats: GenerationStats, dt: float) -> None:
-        """The next n generations, run on the device in dt seconds: their stats (host) and the state after them."""
-        exp = self.exp
-        state = state.replace(hall_of_fame=self.state.hall_of_fame)  # the hall of fame is the host's
+    def resimulate(self, stats: GenerationStats) -> tuple[list, list[Resim], float]:
+        """A chunk's champions re-simulated alone: (controllers, re-simulations, seconds). Thread-safe
+        across member runs (a group re-simulates its members' champions at once)."""
         t1 = time.perf_counter()
-        controllers, resims, rep, state = reproduce_chunk(exp, self.resim, stats, state)
-        self.timing["resim_s"] += time.perf_counter() - t1
+        controllers = [controller_arrays(self.exp, g) for g in stats.champion]
+        return controllers, [self.resim(c) for c in controllers], time.perf_counter() - t1
+
+    def absorb(self, n: int, state: GAState, stats: GenerationStats, dt: float, resimulated=None) -> None:
+        """The next n generations, run on the device in dt seconds: their stats (host) and the state after
+        them; `resimulated` is what `resimulate(stats)` gave (computed here when None). The champions
+        that reproduce their GA score enter the hall of fame."""
+        exp = self.exp
+        controllers, resims, resim_s = resimulated or self.resimulate(stats)
+        self.timing["resim_s"] += resim_s
+        rep, hof = check_chunk(stats.best, stats.champion, resims, self.state.hall_of_fame)
+        state = state.replace(hall_of_fame=hof)  # the hall of fame is the host's
         self.state, self.done = state, self.done + n
         self.timing["run_s"] += dt
         now = self.wall()

@@ -18,8 +18,10 @@ jitted chunk advances them all; each member keeps its own run directory, history
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -115,6 +117,7 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
         return chunk_fns[n]
 
     started: list[MemberRun] = []
+    pool = ThreadPoolExecutor(max_workers=min(len(runs), os.cpu_count() or 1))
     try:
         done, total = runs[0].done, exp0.generations
         if done < total:
@@ -136,15 +139,18 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
             args = shard(args) if shard else args  # as compiled (a no-op where the chunk kept the placement)
             n_next = min(exp0.log.interval, total - done - n)
             pending = (n_next, time.perf_counter(), compiled(n_next)(*args)) if n_next > 0 else None
+            per = [member_slice(stats, i) for i in range(len(runs))] if batched else [stats]
+            # the members' champions re-simulated at once (XLA runs them on the host's cores in parallel)
+            resimulated = list(pool.map(lambda rs: rs[0].resimulate(rs[1]), zip(runs, per, strict=True)))
             for i, r in enumerate(runs):
-                st, s = (member_slice(new_state, i), member_slice(stats, i)) if batched else (new_state, stats)
-                r.absorb(n, st, s, dt)
+                r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, resimulated[i])
             done += n
     except KeyboardInterrupt:
         for r in runs:
             r.interrupted()
         raise
     finally:
+        pool.shutdown()
         errors = [e for r in started if (e := r.close()) is not None]
         if errors:
             raise errors[0]

@@ -1,8 +1,10 @@
-"""The GA engine on known functions: selection, variation, bounds, NaN handling, elitism, sweeps."""
+"""The GA library on known functions: selection and ties, variation, bounds, NaN handling,
+elitism without re-evaluation, traced params (one program), diversity, sweeps (vmap)."""
 
 from __future__ import annotations
 
-from types import SimpleNamespace
+import functools
+import itertools
 
 import jax
 import jax.numpy as jnp
@@ -11,28 +13,61 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjx_biped.errors import ConfigError
-from mjx_biped.ga import Engine, GAOptions, from_score, selection, variation
+from mjx_biped.errors import ConfigError, ShapeError
+from mjx_biped.ga import Engine, GAOptions, Structure, from_score, make_params, selection, stats, variation
 from mjx_biped.ga.hall_of_fame import update as update_hof
-from mjx_biped.ga.reproduce import ABS_TOL, admit, check_chunk, reproduces, tolerance
 from mjx_biped.ga.state import HallOfFame
 
-G = 8
+N, G = 16, 8
 LO, HI = -5.0, 5.0
 OPT = np.linspace(-2.0, 3.0, G).astype(np.float32)  # the sphere's optimum, off-centre
+LOWER, UPPER, ONES = np.full(G, LO), np.full(G, HI), np.full(G, 1.0)
 
 
 def sphere(genomes: jnp.ndarray) -> jnp.ndarray:
     return -jnp.sum((genomes - OPT) ** 2, axis=1)
 
 
-def engine(**opts) -> Engine:
-    return Engine(GAOptions(**opts), np.full(G, LO), np.full(G, HI), np.full(G, 1.0), from_score(sphere))
+@functools.cache
+def _engine(static: GAOptions, n: int, host: bool = False) -> Engine:
+    """One engine per structure (its compiled programs are shared by the tests of this module)."""
+    return Engine(static.structure(n, G), LOWER, UPPER, ONES, from_score(sphere), host_hall_of_fame=host)
 
 
-def start(eng: Engine, n: int = 32, seed: int = 0):
-    k0, k1 = jax.random.split(jax.random.PRNGKey(seed))
-    return eng.init(k1, jax.random.uniform(k0, (n, G), minval=LO, maxval=HI))
+@functools.cache
+def _jit(fn):
+    return jax.jit(fn)
+
+
+def population(n: int = N, seed: int = 0) -> jnp.ndarray:
+    return jax.random.uniform(jax.random.PRNGKey(seed), (n, G), minval=LO, maxval=HI)
+
+
+def setup(n: int = N, seed: int = 0, host: bool = False, **opts):
+    """(engine, params, generation-0 state) for GAOptions(**opts) on the sphere."""
+    options = GAOptions(**opts)
+    eng = _engine(options.static(), n, host)
+    return eng, options.params(G), eng.init(jax.random.PRNGKey(1000 + seed), population(n, seed))
+
+
+def pool_of(state):
+    """The selection pool as tell sees it: the elites first, then the evaluated batch."""
+    return np.concatenate([np.asarray(state.elites.genomes), np.asarray(state.population)])
+
+
+def assert_trees_equal(a, b) -> None:
+    la, lb = jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb, strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def rows_in(rows: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """For each row, whether it equals some row of table."""
+    return np.any(np.all(rows[:, None, :] == table[None, :, :], axis=-1), axis=1)
+
+
+# ---------------------------------------------------------------- the engine as a whole
 
 
 @pytest.mark.parametrize(
@@ -45,26 +80,83 @@ def start(eng: Engine, n: int = 32, seed: int = 0):
     ],
 )
 def test_improves_on_sphere(opts):
-    eng = engine(**opts)
-    state, stats = eng.run(start(eng), None, k=40)
-    best = np.asarray(stats.best)
+    eng, params, state = setup(n=32, **opts)
+    state, st_ = eng.run(state, params, None, k=40)
+    best = np.asarray(st_.best)
     # a random 32-genome start is ~ -30 to -60 at best; 40 generations get close to the optimum
-    assert best[-1] > 0.05 * best[0]
+    assert np.isfinite(best[0]) and best[-1] > 0.05 * best[0]
     assert best[-1] > -1.0
-    assert np.all(np.diff(np.asarray(stats.best_ever)) >= 0)
+    assert np.all(np.diff(np.asarray(st_.best_ever)) >= 0)
     assert float(state.hall_of_fame.fitness[0]) == pytest.approx(best.max())
+    np.testing.assert_array_equal(np.asarray(st_.generation), np.arange(40))
+    assert int(state.generation) == 40
 
 
-def test_elites_survive_unchanged():
-    eng = engine(elitism=3)
-    state = start(eng)
+def test_generation_zero_elites_are_not_evaluated():
+    eng, params, state = setup(elitism=3)
+    pop = np.asarray(population())
+    assert eng.ask(state, params).shape == (N - 3, G)
+    # the first N - E are evaluated (a seeded start genome sits at row 0), the last E wait as elites
+    np.testing.assert_array_equal(np.asarray(state.population), pop[: N - 3])
+    np.testing.assert_array_equal(np.asarray(state.elites.genomes), pop[N - 3 :])
+    np.testing.assert_array_equal(np.asarray(state.elites.fitness), -np.inf)
+    assert state.size == N
+
+
+def test_elites_keep_their_evaluation_and_are_not_evaluated_again():
+    shapes = []
+
+    def evaluate(offset, genomes):
+        shapes.append(genomes.shape)  # at trace time: the batch evaluated per generation
+        d = genomes - OPT
+        return -jnp.sum(d**2, axis=1) + offset, {"l1": jnp.sum(jnp.abs(d), axis=1)}, {"twice": 2 * genomes}
+
+    e = 3
+    eng = Engine(GAOptions(elitism=e).structure(N, G), LOWER, UPPER, ONES, evaluate)
+    params = GAOptions().params(G)
+    state = eng.init(jax.random.PRNGKey(0), population(), jnp.float32(0))
+    assert state.elites.terms["l1"].shape == (e,) and state.elites.aux["twice"].shape == (e, G)
+    step = jax.jit(eng.step)
+    s1, st1 = step(state, params, jnp.float32(0))
+    assert shapes and set(shapes) == {(N - e, G)}
+    assert int(st1.evaluated) == N - e
+    # the new elites: the pool's E best (the old ones are -inf), best first, with their terms and aux
     f = np.asarray(sphere(state.population))
-    new, _ = jax.jit(eng.tell)(state, jnp.asarray(f), {})
-    top = np.argsort(-f, kind="stable")[:3]
-    np.testing.assert_array_equal(np.asarray(new.population[:3]), np.asarray(state.population)[top])
+    top = np.argsort(-f)[:e]
+    np.testing.assert_array_equal(np.asarray(s1.elites.genomes), np.asarray(state.population)[top])
+    np.testing.assert_array_equal(np.asarray(s1.elites.fitness), f[top])
+    np.testing.assert_allclose(
+        np.asarray(s1.elites.terms["l1"]), np.abs(np.asarray(state.population)[top] - OPT).sum(1), rtol=1e-6
+    )
+    np.testing.assert_array_equal(np.asarray(s1.elites.aux["twice"]), 2 * np.asarray(state.population)[top])
+    assert float(st1.best) == f.max() and float(st1.terms_champion["l1"]) == pytest.approx(
+        float(s1.elites.terms["l1"][0])
+    )
+    np.testing.assert_array_equal(np.asarray(st1.aux["twice"]), 2 * np.asarray(s1.elites.genomes[0]))
+    # a much worse world next generation: evaluated again, the elites' fitness would drop by 1e4 too
+    s2, st2 = step(s1, params, jnp.float32(-1e4))
+    np.testing.assert_array_equal(np.asarray(s2.elites.fitness), np.asarray(s1.elites.fitness))
+    np.testing.assert_array_equal(np.asarray(s2.elites.genomes), np.asarray(s1.elites.genomes))
+    assert_trees_equal((s2.elites.terms, s2.elites.aux), (s1.elites.terms, s1.elites.aux))
+    assert float(st2.best) == float(s1.elites.fitness[0])
+
+
+def test_elites_are_the_pools_best_and_best_never_drops():
+    eng, params, state = setup(elitism=2)
+    tell = _jit(eng.tell)
+    for _ in range(3):  # a few generations by hand: every tell keeps the pool's top E
+        f = np.asarray(sphere(eng.ask(state, params)))
+        new, st_ = tell(state, jnp.asarray(f), {}, None, params)
+        pool_f = np.concatenate([np.asarray(state.elites.fitness), f])
+        top = np.argsort(-pool_f, kind="stable")[:2]
+        np.testing.assert_array_equal(np.asarray(new.elites.fitness), pool_f[top])
+        np.testing.assert_array_equal(np.asarray(new.elites.genomes), pool_of(state)[top])
+        assert float(st_.best) == pool_f.max()
+        np.testing.assert_array_equal(np.asarray(st_.champion), pool_of(state)[top[0]])
+        state = new
     # with elitism the best fitness never drops (deterministic problem)
-    _, stats = eng.run(state, None, k=15)
-    assert np.all(np.diff(np.asarray(stats.best)) >= 0)
+    _, st_ = eng.run(state, params, None, k=15)
+    assert np.all(np.diff(np.asarray(st_.best)) >= 0)
 
 
 def test_nan_fitness_ranks_last():
@@ -72,30 +164,34 @@ def test_nan_fitness_ranks_last():
     order = np.asarray(selection.ranking(f))
     assert list(order[:3]) == [3, 1, 5]
     assert set(order[3:]) == {0, 2, 4}
-    # a population in which half the fitness is NaN: no NaN individual is an elite or the champion
-    eng = engine(elitism=4)
-    state = start(eng, n=16)
+    # a pool in which half the evaluated fitness is NaN: no NaN individual is an elite or the champion
+    eng, params, state = setup(elitism=4)
     fit = np.asarray(sphere(state.population)).copy()
     fit[::2] = np.nan
-    new, stats = jax.jit(eng.tell)(state, jnp.asarray(fit), {})
+    new, st_ = _jit(eng.tell)(state, jnp.asarray(fit), {}, None, params)
     finite_best = np.argsort(-np.where(np.isnan(fit), -np.inf, fit), kind="stable")[:4]
-    np.testing.assert_array_equal(np.asarray(new.population[:4]), np.asarray(state.population)[finite_best])
-    assert float(stats.best) == np.nanmax(fit)
-    assert int(stats.invalid) == 8
-    assert np.isfinite(float(stats.mean))
+    np.testing.assert_array_equal(np.asarray(new.elites.genomes), np.asarray(state.population)[finite_best])
+    assert np.all(np.isfinite(np.asarray(new.elites.fitness)))
+    assert float(st_.best) == np.nanmax(fit)
+    assert int(st_.invalid) == (N - 4) // 2
+    assert np.isfinite(float(st_.mean))
     # a tournament with a NaN and a finite entrant picks the finite one (2^-24 odds of all-NaN entrants)
     two = jnp.array([jnp.nan, -1e30])
     assert np.all(np.asarray(selection.tournament(jax.random.PRNGKey(3), two, 200, 24)) == 1)
 
 
 def test_non_finite_genome_counts_as_worst():
-    eng = engine(elitism=1)
-    pop = jnp.zeros((4, G)).at[0, 2].set(jnp.nan)  # genome 0 is the optimum-closest if NaN were ignored
+    eng, params, _ = setup(n=5, elitism=1)
+    pop = jnp.zeros((5, G)).at[0, 2].set(jnp.nan)  # genome 0: the first evaluated one
     state = eng.init(jax.random.PRNGKey(0), pop)
-    fit = jnp.array([100.0, -1.0, -2.0, -3.0])  # an evaluator that claims genome 0 is best
-    new, stats = jax.jit(eng.tell)(state, fit, {})
-    assert float(stats.best) == -1.0
-    assert np.all(np.isfinite(np.asarray(new.population[0])))
+    fit = jnp.array([100.0, -1.0, -2.0, -3.0])  # an evaluator that claims the NaN genome is best
+    new, st_ = _jit(eng.tell)(state, fit, {}, None, params)
+    assert float(st_.best) == -1.0 and int(st_.invalid) == 1
+    assert float(new.elites.fitness[0]) == -1.0
+    assert np.all(np.isfinite(np.asarray(new.elites.genomes)))
+
+
+# ---------------------------------------------------------------- selection and ties
 
 
 def test_tournament_selection_pressure():
@@ -107,6 +203,45 @@ def test_tournament_selection_pressure():
     assert abs(np.mean(picks == n - 1) - p) < 5 * np.sqrt(p * (1 - p) / draws)
     counts = np.bincount(picks, minlength=n)
     assert np.all(np.diff(counts) > 0)  # better individuals win more often
+
+
+def test_ties_are_ranked_in_a_uniformly_random_order():
+    n, draws = 5, 5000
+    f = jnp.zeros(n)
+    np.testing.assert_array_equal(np.asarray(selection.ranking(f)), np.arange(n))  # no key: index order
+    keys = jax.random.split(jax.random.PRNGKey(0), draws)
+    orders = np.asarray(jax.jit(jax.vmap(lambda k: selection.ranking(f, k)))(keys))
+    assert np.all(np.sort(orders, axis=1) == np.arange(n))  # permutations
+    assert not np.array_equal(orders[0], orders[1]) or not np.array_equal(orders[0], orders[2])
+    # every index is first 1/n of the time (5 sd), and all n! orders occur (each misses w.p. ~e^-41)
+    counts = np.bincount(orders[:, 0], minlength=n)
+    p = 1 / n
+    assert np.all(np.abs(counts / draws - p) < 5 * np.sqrt(p * (1 - p) / draws))
+    assert len({tuple(o) for o in orders}) == len(list(itertools.permutations(range(n))))
+    # partial ties: only the tied ones are shuffled
+    g = jnp.array([1.0, 2.0, 2.0, 2.0, 0.0])
+    orders = np.asarray(jax.vmap(lambda k: selection.ranking(g, k))(keys[:500]))
+    assert np.all(np.sort(orders[:, :3], axis=1) == [1, 2, 3]) and np.all(orders[:, 3:] == [0, 4])
+    assert set(orders[:, 0]) == {1, 2, 3}
+
+
+def test_elites_do_not_win_every_tie():
+    eng, params, state = setup(n=8, elitism=2)
+    state = state.replace(elites=state.elites.replace(fitness=jnp.ones(2)))  # the old elites tie with...
+    f = jnp.ones(6)  # ...every child
+    pool = pool_of(state)
+    keys = jax.random.split(jax.random.PRNGKey(7), 400)
+    elites = np.asarray(
+        jax.jit(jax.vmap(lambda k: eng.tell(state.replace(key=k), f, {}, None, params)[0].elites.genomes))(keys)
+    )
+    which = np.argmax(np.all(elites[:, :, None, :] == pool[None, None], axis=-1), axis=-1)  # (400, 2) pool indices
+    assert np.all(which[:, 0] != which[:, 1])
+    np.testing.assert_array_equal(elites, pool[which])
+    # an old elite is the new first elite 2/8 of the time (5 sd), both are kept 1/28 of the time
+    p = 2 / 8
+    assert abs(np.mean(which[:, 0] < 2) - p) < 5 * np.sqrt(p * (1 - p) / len(keys))
+    assert np.mean(np.all(which < 2, axis=1)) < 0.1
+    assert set(which[:, 0]) == set(range(8))
 
 
 _truncation = jax.jit(selection.truncation, static_argnums=(2, 3))
@@ -126,10 +261,42 @@ _truncation = jax.jit(selection.truncation, static_argnums=(2, 3))
 def test_truncation_picks_only_the_top(fit, fraction, seed):
     f = jnp.asarray(fit, jnp.float32)
     top = max(1, round(fraction * len(fit)))
-    picks = np.asarray(_truncation(jax.random.PRNGKey(seed), f, 50, fraction))
+    picks = np.asarray(_truncation(jax.random.PRNGKey(seed), f, 50, top))
     clean = np.where(np.isnan(np.asarray(f)), -np.inf, np.asarray(f))
     kth = np.sort(clean)[::-1][top - 1]
     assert np.all(clean[picks] >= kth)
+    assert len(set(picks)) <= top
+
+
+_ranking = jax.jit(selection.ranking)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(
+        st.floats(-1e6, 1e6, width=32, allow_subnormal=False)
+        | st.sampled_from([float("nan"), float("inf"), float("-inf"), 0.0, 1.0]),
+        min_size=1,
+        max_size=24,
+    ),
+    st.integers(0, 2**31 - 1) | st.none(),
+)
+def test_ranking_puts_nan_and_minus_inf_last(fit, seed):
+    f = np.asarray(fit, np.float32)
+    order = np.asarray(selection.ranking(jnp.asarray(f)) if seed is None else _ranking(f, jax.random.PRNGKey(seed)))
+    assert sorted(order) == list(range(len(f)))
+    bad = np.isnan(f) | (f == -np.inf)
+    n_good = int(np.sum(~bad))
+    assert not np.any(bad[order[:n_good]]) and np.all(bad[order[n_good:]])
+    ranked = f[order[:n_good]]
+    assert np.all(ranked[:-1] >= ranked[1:])  # +inf first, then the finite ones descending
+    if seed is None:  # without a key, ties keep index order
+        for v in set(ranked.tolist()):
+            pos = order[:n_good][ranked == v]
+            assert np.all(np.diff(pos) > 0)
+
+
+# ---------------------------------------------------------------- variation and params
 
 
 _uniform = jax.jit(variation.uniform)
@@ -144,22 +311,28 @@ def test_crossover_children_lie_where_they_should(seed, alpha, spread):
     b = jax.random.normal(k1, (16, 8)) * spread
     child, from_a = _uniform(k2, a, b)
     np.testing.assert_array_equal(np.asarray(child), np.where(np.asarray(from_a), np.asarray(a), np.asarray(b)))
-    blx = np.asarray(_blx(k2, a, b, alpha))
+    blx = np.asarray(_blx(k2, a, b, jnp.float32(alpha)))
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     d = hi - lo
     tol = 1e-5 * (np.abs(hi) + np.abs(lo) + d)
     assert np.all(blx >= lo - alpha * d - tol) and np.all(blx <= hi + alpha * d + tol)
 
 
+def _structure(**kw) -> Structure:
+    return Structure(population=N, genes=G, **kw)
+
+
 def test_crossover_rate_and_none():
     key = jax.random.PRNGKey(1)
     a, b = jnp.zeros((200, 4)), jnp.ones((200, 4))
     s = jnp.ones((200, 4))
-    child, _ = variation.crossover(key, a, b, s, s, GAOptions(crossover="uniform", crossover_rate=0.0))
+    params = GAOptions(crossover_rate=0.0).params(4)
+    child, _ = variation.crossover(key, a, b, s, s, _structure(crossover="uniform"), params)
     np.testing.assert_array_equal(np.asarray(child), 0.0)
-    child, _ = variation.crossover(key, a, b, s, s, GAOptions(crossover="none"))
+    child, _ = variation.crossover(key, a, b, s, s, _structure(crossover="none"), GAOptions().params(4))
     np.testing.assert_array_equal(np.asarray(child), 0.0)
-    child, _ = variation.crossover(key, a, b, s, s, GAOptions(crossover="uniform", crossover_rate=0.5))
+    params = GAOptions(crossover_rate=0.5).params(4)
+    child, _ = variation.crossover(key, a, b, s, s, _structure(crossover="uniform"), params)
     crossed = np.any(np.asarray(child) != 0, axis=1)
     assert 0.35 < crossed.mean() < 0.65  # ~half the children are crossovers (a copy of a otherwise)
 
@@ -169,22 +342,100 @@ def test_mutation_rate_and_scale():
     x = jnp.zeros((4000, 5))
     sigma = jnp.ones_like(x)
     scale = jnp.array([0.1, 1.0, 2.0, 5.0, 0.0])
-    y = np.asarray(variation.mutate(key, x, sigma, scale, GAOptions(mutation_rate=1.0)))
+    y = np.asarray(variation.mutate(key, x, sigma, scale, GAOptions(mutation_rate=1.0).params(5)))
     np.testing.assert_allclose(y[:, :4].std(axis=0), np.asarray(scale[:4]), rtol=0.05)
     assert np.all(y[:, 4] == 0)
-    y = np.asarray(variation.mutate(key, x, sigma, jnp.ones(5), GAOptions(mutation_rate=0.25)))
+    y = np.asarray(variation.mutate(key, x, sigma, jnp.ones(5), GAOptions(mutation_rate=0.25).params(5)))
     assert abs(np.mean(y != 0) - 0.25) < 0.02
-    assert np.all(np.asarray(variation.mutate(key, x, sigma, scale, GAOptions(mutation_rate=0.0))) == 0)
+    y = np.asarray(variation.mutate(key, x, sigma, jnp.ones(5), GAOptions(mutation_rate=1, mutation_scale=3).params(5)))
+    np.testing.assert_allclose(y.std(axis=0), 3.0, rtol=0.05)
+    assert np.all(np.asarray(variation.mutate(key, x, sigma, scale, GAOptions(mutation_rate=0.0).params(5))) == 0)
 
 
 def test_self_adaptive_steps_stay_in_range():
-    opts = GAOptions(self_adaptive=True, sigma_min=0.5, sigma_max=2.0)
+    structure = _structure(self_adaptive=True)
+    params = GAOptions(sigma_min=0.5, sigma_max=2.0).params(6)
     s = jnp.ones((500, 6))
     for i in range(20):
-        s = variation.adapt(jax.random.PRNGKey(i), s, opts)
+        s = variation.adapt(jax.random.PRNGKey(i), s, structure, params)
     s = np.asarray(s)
     assert s.min() >= 0.5 and s.max() <= 2.0 and s.std() > 0.05
-    np.testing.assert_array_equal(np.asarray(variation.adapt(jax.random.PRNGKey(0), jnp.ones(3), GAOptions())), 1)
+    off = variation.adapt(jax.random.PRNGKey(0), jnp.ones((2, 3)), _structure(), params)
+    np.testing.assert_array_equal(np.asarray(off), 1)
+
+
+def test_no_mutation_and_no_crossover_breed_copies_of_the_pool():
+    for opts in ({"crossover": "none"}, {"crossover": "blx", "crossover_rate": 0.0}):
+        eng, params, state = setup(elitism=2, mutation_rate=0.0, **opts)
+        new, _ = _jit(eng.tell)(state, sphere(state.population), {}, None, params)
+        assert np.all(rows_in(np.asarray(new.population), pool_of(state))), opts
+    # a mutation rate above 0 does make new genomes
+    eng, params, state = setup(elitism=2, crossover="none", mutation_rate=0.5)
+    new, _ = _jit(eng.tell)(state, sphere(state.population), {}, None, params)
+    assert not np.any(rows_in(np.asarray(new.population), pool_of(state)))
+
+
+def test_traced_blx_alpha_changes_the_children():
+    # wide bounds, so that no child is reflected: with alpha 0 every gene lies within the pool's range
+    eng = Engine(GAOptions(crossover_rate=1.0).structure(N, G), np.full(G, -1e3), np.full(G, 1e3), ONES,
+                 from_score(sphere))  # fmt: skip
+    state = eng.init(jax.random.PRNGKey(0), population())
+    tell = jax.jit(eng.tell)
+    children = {}
+    for alpha in (0.0, 2.0):
+        params = GAOptions(crossover_rate=1.0, mutation_rate=0.0, blx_alpha=alpha).params(G)
+        children[alpha] = np.asarray(tell(state, sphere(state.population), {}, None, params)[0].population)
+    pool = pool_of(state)
+    assert np.all(children[0.0] >= pool.min(0)) and np.all(children[0.0] <= pool.max(0))
+    assert np.any(children[2.0] < pool.min(0)) or np.any(children[2.0] > pool.max(0))
+    assert not np.array_equal(children[0.0], children[2.0])
+    assert tell._cache_size() == 1  # alpha is traced: one program
+
+
+def test_traced_params_share_one_compiled_program():
+    traces = []
+
+    def evaluate(context, genomes):
+        traces.append(genomes.shape)  # runs once per trace (each compile traces the scan body)
+        return sphere(genomes), {}, None
+
+    eng = Engine(GAOptions().structure(N, G), LOWER, UPPER, ONES, evaluate)
+    state = eng.init(jax.random.PRNGKey(0), population())
+    p1 = GAOptions(mutation_rate=0.1, mutation_scale=0.5, blx_alpha=0.0).params(G)
+    p2 = GAOptions(mutation_rate=0.9, mutation_scale=2.0, blx_alpha=1.0).params(G)
+    before = len(traces)
+    a = eng.run(state, p1, None, k=4)
+    once = len(traces)
+    assert once > before
+    b = eng.run(state, p2, None, k=4)
+    assert len(traces) == once and eng.run._cache_size() == 1
+    assert not np.array_equal(np.asarray(a[0].population), np.asarray(b[0].population))
+    # a static change (the chunk length) does compile again: the counters count
+    eng.run(state, p1, None, k=5)
+    assert len(traces) > once and eng.run._cache_size() == 2
+    # ahead of time: one executable for both params, giving what run gives
+    c1, c2 = eng.compile(state, p1, None, 4), eng.compile(state, p2, None, 4)
+    assert c1 is c2
+    assert_trees_equal(c1(state, p1, None), a)
+    assert_trees_equal(c2(state, p2, None), b)
+
+
+def test_options_split_into_structure_and_params():
+    a = GAOptions(mutation_rate=0.1, blx_alpha=0.2, sigma_max=5.0)
+    b = GAOptions(mutation_rate=0.7, blx_alpha=1.5, crossover_rate=0.3)
+    assert a.static() == b.static() and a.structure(N, G) == b.structure(N, G)
+    assert hash(a.structure(N, G)) == hash(b.structure(N, G))
+    assert GAOptions(elitism=3).structure(N, G) != a.structure(N, G)
+    p = a.params(G)
+    assert float(p.mutation_rate) == pytest.approx(0.1) and float(p.sigma_max) == 5.0
+    assert float(p.tau_common) == pytest.approx(1 / np.sqrt(2 * G))
+    assert float(p.tau_gene) == pytest.approx(1 / np.sqrt(2 * np.sqrt(G)))
+    assert all(leaf.dtype == jnp.float32 and leaf.shape == () for leaf in jax.tree_util.tree_leaves(p))
+    s = GAOptions(selection="truncation", truncation_fraction=0.25, elitism=1).structure(20, G)
+    assert (s.truncation_count, s.children, s.elitism) == (5, 19, 1)
+
+
+# ---------------------------------------------------------------- bounds
 
 
 _bounded = jax.jit(variation.enforce_bounds, static_argnums=3)
@@ -210,21 +461,62 @@ def test_reflect_folds_back():
     xs = jnp.array([12.0, -3.0, 25.0, -12.0])
     np.testing.assert_allclose(np.asarray(variation.enforce_bounds(xs, lo, hi, "reflect")), [8.0, 3.0, 5.0, 8.0])
     np.testing.assert_allclose(np.asarray(variation.enforce_bounds(xs, lo, hi, "clip")), [10.0, 0.0, 10.0, 0.0])
+    np.testing.assert_array_equal(np.asarray(variation.enforce_bounds(xs, hi, hi, "reflect")), 10.0)  # no range
 
 
 def test_population_stays_in_bounds_under_wild_mutation():
-    eng = Engine(
-        GAOptions(mutation_rate=1.0, mutation_scale=50.0, blx_alpha=3.0),
-        np.arange(G) * 1.0,
-        np.arange(G) * 1.0 + 0.5,
-        np.ones(G),
-        from_score(sphere),
-    )
-    state = eng.init(jax.random.PRNGKey(0), jnp.full((16, G), 100.0))  # initial population out of bounds
-    assert np.all(np.asarray(state.population) <= eng.upper)
-    state, _ = eng.run(state, None, k=5)
-    pop = np.asarray(state.population)
-    assert np.all(pop >= eng.lower) and np.all(pop <= eng.upper)
+    lower, upper = np.arange(G) * 1.0, np.arange(G) * 1.0 + 0.5
+    eng = Engine(GAOptions(elitism=2).structure(N, G), lower, upper, ONES, from_score(sphere))
+    params = GAOptions(mutation_rate=1.0, mutation_scale=50.0, blx_alpha=3.0).params(G)
+    state = eng.init(jax.random.PRNGKey(0), jnp.full((N, G), 100.0))  # initial population out of bounds
+    assert np.all(np.asarray(state.population) <= eng.upper) and np.all(np.asarray(state.elites.genomes) <= eng.upper)
+    state, _ = eng.run(state, params, None, k=5)
+    for pop in (np.asarray(state.population), np.asarray(state.elites.genomes)):
+        assert np.all(pop >= eng.lower) and np.all(pop <= eng.upper)
+
+
+# ---------------------------------------------------------------- diversity and genes on a bound
+
+
+def test_diversity_of_a_uniform_pool():
+    n = 1000
+    lower = np.array([-5.0, 0.0, 2.0, -1e3, 0.0, -1.0, 10.0, 3.0], np.float32)
+    upper = np.array([5.0, 1.0, 2.0, 1e3, 0.001, 1.0, 20.0, 3.0], np.float32)  # genes 2 and 7: no range
+    u = jax.random.uniform(jax.random.PRNGKey(0), (n, G))
+    pool = jnp.asarray(lower + u * (upper - lower))
+    spread, on = stats.diversity(pool, jnp.asarray(lower), jnp.asarray(upper))
+    # sd / range of a uniform sample: 1/sqrt(12) sqrt((n-1)/n), standard error ~0.129/sqrt(n) per gene
+    expect = np.sqrt((n - 1) / n / 12)
+    assert abs(float(spread) - expect) < 5 * 0.129 / np.sqrt(n * 6)
+    assert float(on) < 0.01  # the two no-range genes (always on their bound) are left out
+    # the same through tell's stats: the pool is the elites and the evaluated batch
+    eng = Engine(GAOptions(elitism=4).structure(n, G), lower, upper, ONES, from_score(sphere))
+    state = eng.init(jax.random.PRNGKey(1), pool)
+    _, st_ = jax.jit(eng.tell)(state, sphere(state.population), {}, None, GAOptions().params(G))
+    assert float(st_.diversity) == pytest.approx(float(spread), rel=1e-5)
+    assert float(st_.on_bound) == pytest.approx(float(on), abs=1e-6)
+
+
+def test_diversity_of_identical_and_bounded_pools():
+    lower, upper = jnp.full(G, LO).at[3].set(1.0), jnp.full(G, HI).at[3].set(1.0)  # gene 3: no range
+    same = jnp.tile(jnp.asarray(OPT).at[3].set(1.0), (N, 1))
+    spread, on = stats.diversity(same, lower, upper)
+    assert float(spread) == pytest.approx(0.0, abs=1e-6) and float(on) == 0.0
+    spread, on = stats.diversity(jnp.tile(upper, (N, 1)), lower, upper)
+    assert float(spread) == pytest.approx(0.0, abs=1e-6) and float(on) == 1.0
+    # half the pool on the lower bound, half on the upper: sd = range / 2, every gene on a bound
+    half = jnp.concatenate([jnp.tile(lower, (N // 2, 1)), jnp.tile(upper, (N // 2, 1))])
+    spread, on = stats.diversity(half, lower, upper)
+    assert float(spread) == pytest.approx(0.5, rel=1e-6) and float(on) == 1.0
+    # one gene of each individual on its bound: 1/7 of the genes with a range
+    one = same.at[:, 0].set(LO)
+    assert float(stats.diversity(one, lower, upper)[1]) == pytest.approx(1 / 7)
+    # no gene with a range at all: nothing to measure
+    spread, on = stats.diversity(same, jnp.asarray(OPT), jnp.asarray(OPT))
+    assert float(spread) == 0.0 and float(on) == 0.0
+
+
+# ---------------------------------------------------------------- hall of fame
 
 
 def test_hall_of_fame_is_distinct_and_sorted():
@@ -239,21 +531,74 @@ def test_hall_of_fame_is_distinct_and_sorted():
     np.testing.assert_array_equal(np.asarray(hof.fitness), [5.0, 4.5, 4.0])
 
 
-def test_same_key_same_result_and_vmapped_states():
-    eng = engine(self_adaptive=True)
-    a, sa = eng.run(start(eng, seed=4), None, k=6)
-    b, sb = eng.run(start(eng, seed=4), None, k=6)
-    for x, y in zip(jax.tree_util.tree_leaves((a, sa)), jax.tree_util.tree_leaves((b, sb)), strict=True):
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
-    # a sweep: GA states stacked on a new axis, one vmapped generation
-    states = [start(eng, seed=s) for s in (1, 2, 3)]
-    stacked = jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *states)
-    vs, vstats = jax.jit(jax.vmap(lambda s: eng.step(s, None)))(stacked)
-    step = jax.jit(lambda s: eng.step(s, None))
-    for i, s in enumerate(states):
-        one, stats = step(s)
-        np.testing.assert_array_equal(np.asarray(vs.population[i]), np.asarray(one.population))
-        assert float(vstats.best[i]) == float(stats.best)
+def test_elites_do_not_fill_the_hall_of_fame_with_copies():
+    eng, params, state = setup(elitism=4, hall_of_fame=6)
+    state, _ = eng.run(state, params, None, k=10)
+    g = np.asarray(state.hall_of_fame.genomes)
+    f = np.asarray(state.hall_of_fame.fitness)
+    assert np.all(np.isfinite(f)) and np.all(np.diff(f) <= 0)
+    assert len({tuple(r) for r in g}) == len(g)
+    np.testing.assert_allclose(np.asarray(sphere(jnp.asarray(g))), f, rtol=1e-6)
+
+
+def test_host_hall_of_fame_is_left_to_the_caller():
+    scan, params, s0 = setup()
+    host, _, h0 = setup(host=True)
+    a, sa = scan.run(s0, params, None, k=5)
+    b, sb = host.run(h0, params, None, k=5)
+    np.testing.assert_array_equal(np.asarray(b.hall_of_fame.fitness), -np.inf)  # untouched
+    np.testing.assert_array_equal(np.asarray(sb.best_ever), -np.inf)
+    assert np.all(np.isfinite(np.asarray(a.hall_of_fame.fitness)))
+    # the hall of fame never feeds selection: the populations are the same
+    np.testing.assert_array_equal(np.asarray(a.population), np.asarray(b.population))
+    np.testing.assert_array_equal(np.asarray(a.elites.genomes), np.asarray(b.elites.genomes))
+    np.testing.assert_array_equal(np.asarray(sa.best), np.asarray(sb.best))
+
+
+# ---------------------------------------------------------------- determinism and sweeps
+
+
+def test_same_key_same_result():
+    eng, params, state = setup(self_adaptive=True)
+    a = eng.run(state, params, None, k=6)
+    _, _, again = setup(self_adaptive=True)
+    assert_trees_equal(a, eng.run(again, params, None, k=6))
+    _, _, other = setup(self_adaptive=True, seed=1)
+    assert not np.array_equal(np.asarray(eng.run(other, params, None, k=6)[0].population), np.asarray(a[0].population))
+
+
+def _stack(trees):
+    return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *trees)
+
+
+def test_vmapped_states_and_params_match_each_alone():
+    eng, _, _ = setup(elitism=2, self_adaptive=True)
+    states = [setup(elitism=2, self_adaptive=True, seed=s)[2] for s in (1, 2, 3)]
+    params = [
+        GAOptions(mutation_rate=r, mutation_scale=m, blx_alpha=x, sigma_max=sm).params(G)
+        for r, m, x, sm in ((0.1, 0.5, 0.0, 10.0), (0.5, 1.0, 0.5, 2.0), (1.0, 3.0, 2.0, 5.0))
+    ]
+    # one generation from generation 0, and one more from there (the elites then carry a fitness)
+    step = jax.jit(eng.step)
+    vstep = jax.jit(jax.vmap(eng.step, in_axes=(0, 0, None)))
+    vs, vstats = vstep(_stack(states), _stack(params), None)
+    vs2, vstats2 = vstep(vs, _stack(params), None)
+    for i, (s, p) in enumerate(zip(states, params, strict=True)):
+        one, st1 = step(s, p, None)
+        two, st2 = step(one, p, None)
+        pick = lambda t: jax.tree_util.tree_map(lambda x: x[i], t)  # noqa: B023
+        assert_trees_equal((pick(vs), pick(vstats)), (one, st1))
+        assert_trees_equal((pick(vs2), pick(vstats2)), (two, st2))
+    assert not np.array_equal(np.asarray(vs2.population[0]), np.asarray(vs2.population[1]))
+    # the sweep's ahead-of-time chunk (batched, vmapped k-generation scans): the same two generations
+    chunk = eng.compile(_stack(states), _stack(params), None, 2, batched=True)
+    assert eng.compile(_stack(states), _stack(params), None, 2, batched=True) is chunk
+    bs, bstats = chunk(_stack(states), _stack(params), None)
+    assert_trees_equal(bs, vs2)
+    assert_trees_equal(bstats, jax.tree_util.tree_map(lambda x, y: jnp.stack([x, y], axis=1), vstats, vstats2))
+
+
+# ---------------------------------------------------------------- bad options
 
 
 def test_bad_options_name_the_key():
@@ -261,54 +606,26 @@ def test_bad_options_name_the_key():
         GAOptions(tournament_size=1)
     with pytest.raises(ConfigError, match=r"ga\.crossover"):
         GAOptions(crossover="two-point")
+    with pytest.raises(ConfigError, match=r"ga\.mutation_rate"):
+        GAOptions(mutation_rate=1.5)
     with pytest.raises(ConfigError, match=r"ga\.elitism: must be < run\.population"):
-        engine(elitism=8).init(jax.random.PRNGKey(0), jnp.zeros((8, G)))
+        GAOptions(elitism=8).structure(8, G)
+    with pytest.raises(ConfigError, match=r"ga\.truncation_fraction"):
+        GAOptions(selection="truncation", truncation_fraction=0.01).structure(8, G)
+    with pytest.raises(ConfigError, match="elitism"):
+        Engine(Structure(population=4, genes=G, elitism=4), LOWER, UPPER, ONES, from_score(sphere))
     with pytest.raises(ConfigError, match="bounds"):
-        Engine(GAOptions(), np.full(G, np.inf), np.full(G, 1.0), np.ones(G), from_score(sphere))
+        Engine(_structure(), np.full(G, np.inf), np.full(G, 1.0), ONES, from_score(sphere))
+    with pytest.raises(ShapeError):
+        Engine(_structure(), np.zeros(G - 1), np.ones(G - 1), np.ones(G - 1), from_score(sphere))
+    eng, _, _ = setup()
+    with pytest.raises(ShapeError, match="initial population"):
+        eng.init(jax.random.PRNGKey(0), jnp.zeros((N + 1, G)))
 
 
-def test_reproduces_within_one_percent_or_the_floor():
-    assert reproduces(10.0, 10.09) and not reproduces(10.0, 10.11)  # 1 % of the GA's score
-    assert reproduces(-10.0, -9.91) and not reproduces(-10.0, -9.89)
-    assert not reproduces(23.43, 6.95) and not reproduces(23.43, 13.54)  # the issue's chaotic walker
-    # near 0 the absolute floor decides: float32 noise passes, a one-step change of fall time does not
-    assert reproduces(-0.0038037540, -0.0038039007) and reproduces(0.0, 0.9 * ABS_TOL)
-    assert not reproduces(0.0, 1.1 * ABS_TOL) and not reproduces(-0.005, -0.005 - 10 * 1e-3 / 3.0)
-    assert tolerance(-0.005) == ABS_TOL and tolerance(50.0) == pytest.approx(0.5)
-    inf = float("inf")
-    assert reproduces(-inf, -inf)  # diverged both ways: the same result
-    assert not reproduces(-inf, -5.0) and not reproduces(5.0, -inf) and not reproduces(5.0, float("nan"))
-
-
-def test_hall_of_fame_admits_only_reproducing_champions_ranked_by_resimulation():
-    hof = HallOfFame(jnp.zeros((3, 2)), jnp.full((3,), -jnp.inf))
-    a, b, c = np.array([1.0, 1.0]), np.array([2.0, 2.0]), np.array([3.0, 3.0])
-    hof = admit(hof, a, 5.0, 5.01)
-    np.testing.assert_array_equal(np.asarray(hof.fitness), np.float32([5.01, -np.inf, -np.inf]))
-    hof = admit(hof, b, 9.0, 4.0)  # the GA's best, but alone it scores 4: never a member
-    np.testing.assert_array_equal(np.asarray(hof.fitness), np.float32([5.01, -np.inf, -np.inf]))
-    hof = admit(hof, c, 4.99, 5.02)  # a lower GA score, a higher re-simulated one: ranked first
-    np.testing.assert_array_equal(np.asarray(hof.genomes[:2]), [c, a])
-    np.testing.assert_array_equal(np.asarray(hof.fitness[:2]), np.float32([5.02, 5.01]))
-    hof = admit(hof, a, 5.0, 5.01)  # the same champion again (an elite): no copy
-    np.testing.assert_array_equal(np.asarray(hof.fitness), np.float32([5.02, 5.01, -np.inf]))
-    # a chunk: checks per generation, the hall of fame's best after each
-    r = lambda f: SimpleNamespace(fitness=f, terms={"t": 2 * f})  # noqa: E731
-    empty = HallOfFame(jnp.zeros((3, 2)), jnp.full((3,), -jnp.inf))
-    rep, hof = check_chunk(np.float32([9.0, 5.0, 6.0]), np.stack([b, a, c]), [r(4.0), r(5.01), r(6.0)], empty)
-    np.testing.assert_array_equal(rep.reproduces, [False, True, True])
-    np.testing.assert_array_equal(rep.best_ever, [-np.inf, np.float32(5.01), 6.0])
-    np.testing.assert_array_equal(rep.terms["t"], [8.0, 10.02, 12.0])
-    np.testing.assert_array_equal(np.asarray(hof.genomes[:2]), [c, a])
-
-
-def test_host_hall_of_fame_is_left_to_the_caller():
-    scan, host = engine(), Engine(GAOptions(), np.full(G, LO), np.full(G, HI), np.full(G, 1.0), from_score(sphere),
-                                  host_hall_of_fame=True)  # fmt: skip
-    a, sa = scan.run(start(scan), None, k=5)
-    b, sb = host.run(start(host), None, k=5)
-    np.testing.assert_array_equal(np.asarray(b.hall_of_fame.fitness), -np.inf)  # untouched
-    assert np.all(np.isfinite(np.asarray(a.hall_of_fame.fitness)))
-    # the hall of fame never feeds selection: the populations are the same
-    np.testing.assert_array_equal(np.asarray(a.population), np.asarray(b.population))
-    np.testing.assert_array_equal(np.asarray(sa.best), np.asarray(sb.best))
+def test_make_params_are_float32_scalars():
+    p = make_params(
+        mutation_rate=1, mutation_scale=2, crossover_rate=0.5, blx_alpha=0, sigma_min=1e-3, sigma_max=10,
+        tau_common=0.1, tau_gene=0.2,
+    )  # fmt: skip
+    assert all(leaf.dtype == jnp.float32 for leaf in jax.tree_util.tree_leaves(p))

@@ -54,6 +54,8 @@ class Engine:
             raise ConfigError("genome sigma: every gene's mutation scale must be finite and >= 0")
         if not 0 <= structure.elitism < structure.population:
             raise ConfigError(f"elitism: must be in [0, population), got {structure.elitism}")
+        if not (1 <= structure.truncation_count <= structure.population and structure.tournament_size >= 1):
+            raise ConfigError(f"selection: truncation_count and tournament_size out of range in {structure}")
         self.structure = structure
         self.lower, self.upper, self.sigma = lower, upper, sigma
         self.evaluate = evaluate

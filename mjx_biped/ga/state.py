@@ -61,18 +61,20 @@ class GAState:
 
 
 def new_state(key: jax.Array, population: jnp.ndarray, elitism: int, hall_of_fame: int, info: Any) -> GAState:
-    """Generation 0 from an (N, G) population: its first E genomes are elites not yet evaluated
-    (fitness -inf, so never preferred), the other N - E are evaluated first. `info` is
+    """Generation 0 from an (N, G) population: its first N - E genomes are evaluated first, its last E
+    wait as elites not yet evaluated (fitness -inf, so never preferred: a start genome seeded at row 0,
+    as `Encoder.around` puts it, is among those evaluated). `info` is
     (terms, aux) of one individual as shapes (`jax.ShapeDtypeStruct`s), for the elites' slots."""
     population = jnp.asarray(population, jnp.float32)
     g = population.shape[-1]
+    first, last = population[: population.shape[0] - elitism], population[population.shape[0] - elitism :]
     terms, aux = jax.tree_util.tree_map(lambda s: jnp.zeros((elitism, *s.shape), s.dtype), info)
     return GAState(
-        population=population[elitism:],
-        sigma=jnp.ones_like(population[elitism:]),
+        population=first,
+        sigma=jnp.ones_like(first),
         elites=Elites(
-            genomes=population[:elitism],
-            sigma=jnp.ones_like(population[:elitism]),
+            genomes=last,
+            sigma=jnp.ones_like(last),
             fitness=jnp.full((elitism,), -jnp.inf, jnp.float32),
             terms=terms,
             aux=aux,

@@ -10,7 +10,6 @@ same bits on the same backend.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 
@@ -18,9 +17,8 @@ import jax
 import numpy as np
 
 from mjx_biped import evaluate, model
-from mjx_biped.champion import RunSpec
+from mjx_biped.champion import Resim, RunSpec
 from mjx_biped.controllers import Controller
-from mjx_biped.episode import Metrics, Trajectory
 from mjx_biped.errors import LogError
 from mjx_biped.log import layout
 from mjx_biped.log.spec_io import (
@@ -32,17 +30,6 @@ from mjx_biped.log.spec_io import (
     spec_from_dict,
     spec_to_dict,
 )
-
-
-@dataclasses.dataclass(frozen=True)
-class Resim:
-    """One champion's episodes, re-simulated alone (host numpy values)."""
-
-    fitness: float  # aggregate over scenarios
-    terms: dict[str, float]  # every fitness term, mean over scenarios
-    metrics: Metrics  # (E, ...) leaves
-    trajectory: Trajectory  # (E, F, ...) leaves
-    program: str  # which Resimulator (spec, MJCF, record_every, device) produced it
 
 
 def controller_json(ctrl: Controller) -> dict:

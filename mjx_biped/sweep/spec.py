@@ -3,7 +3,7 @@
     base = "stand_ga_pd.toml"              # relative to the sweep file (required)
     name = "sweep_stand_ga_pd"             # default: the file's stem
     out = "results/sweeps/x"               # default: results/sweeps/<name>
-    target = 9.99927                       # a fitness level the report times
+    target = -0.00073                      # a fitness level the report times
     seeds = [0, 1]                         # a grid over run.seed
     [set]  "run.generations" = 50          # every member
     [grid] "ga.mutation_scale" = [0.5, 1]  # every combination, in file order, last key fastest
