@@ -61,6 +61,9 @@ def main() -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     sys.path.insert(0, os.getcwd())
+    # this process only reads the device's name: without this JAX would take 75 % of the GPU's
+    # memory here, and the runs (child processes) could not get theirs
+    os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] = "false"
     from mjx_biped import experiment
 
     overrides = [f"run.generations={args.generations}", *args.overrides]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +24,10 @@ from mjx_biped.ga.engine import Engine
 from mjx_biped.ga.state import GAState
 from mjx_biped.ga.stats import GenerationStats
 from mjx_biped.history import History
-from mjx_biped.log.resim import Resim, Resimulator
+from mjx_biped.log.resim import Resimulator, controller_json
 from mjx_biped.progress import Progress, number
 from mjx_biped.reproduce import check_chunk, tolerance
+from mjx_biped.resim_pool import ResimPool
 from mjx_biped.run_outputs import champion_doc, controller_arrays, metadata, records, write_outputs
 from mjx_biped.runs import RunDir
 
@@ -47,7 +48,7 @@ class MemberRun:
         self,
         exp: Experiment,
         out_dir: str | Path,
-        engine: Engine,
+        engine: Engine | Callable[[], Engine],
         context: Any,
         sinks: Sequence[GenerationSink] = (),
         resume: bool = False,
@@ -56,7 +57,7 @@ class MemberRun:
         extra_metadata: dict | None = None,
         allow_code_change: bool = False,
     ) -> None:
-        self.exp, self.context, self.sinks = exp, context, list(sinks)
+        self.exp, self.sinks = exp, list(sinks)
         self.run_dir = run_dir = RunDir(out_dir)
         resume = run_dir.plan(resume, overwrite)
         notes = resume_checks.preflight(run_dir, exp, allow_code_change) if resume else []  # before any compile
@@ -66,6 +67,9 @@ class MemberRun:
             self.progress.message(note)
         self.params = exp.ga.params(exp.encoder.size)
         k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
+        # built only now, after the checks above (a refused resume builds nothing); a callable context too
+        engine = engine() if callable(engine) else engine
+        self.context = context = context() if callable(context) else context
         self.state = engine.init(k_ga, exp.initial_population(k_init), context)
         self.history, self.wall_before, self.resumed_from = History(), 0.0, None
         if resume:
@@ -107,19 +111,34 @@ class MemberRun:
             sink.start(exp.spec(), model.mjcf(exp.biped), exp.toml(), meta)
             self.started.append(sink)
 
-    def resimulate(self, stats: GenerationStats) -> tuple[list, list[Resim], float]:
-        """A chunk's champions re-simulated alone: (controllers, re-simulations, seconds). Thread-safe
-        across member runs (a group re-simulates its members' champions at once)."""
+    def warm_up(self, pool: ResimPool | None = None) -> Callable[[], Any]:
+        """Compile the champion re-simulation now (the first genome of the population alone; in a
+        worker of `pool` if given); returns what waits for it."""
+        ctrl = controller_arrays(self.exp, np.asarray(self.state.population[0]))
+        if pool is None:
+            self.resim(ctrl)
+            return lambda: None
+        r = self.resim
+        return pool.submit(r.spec_json, r.mjcf, r.record_every, [controller_json(ctrl)]).result
+
+    def resimulate(self, stats: GenerationStats, pool: ResimPool | None = None) -> Callable[[], tuple]:
+        """A chunk's champions re-simulated alone, here or in a worker of `pool`: returns what waits for
+        (controllers, re-simulations, seconds). Thread-safe across member runs."""
         t1 = time.perf_counter()
         controllers = [controller_arrays(self.exp, g) for g in stats.champion]
-        return controllers, [self.resim(c) for c in controllers], time.perf_counter() - t1
+        if pool is None:
+            resims = [self.resim(c) for c in controllers]
+            return lambda: (controllers, resims, time.perf_counter() - t1)
+        r = self.resim
+        future = pool.submit(r.spec_json, r.mjcf, r.record_every, [controller_json(c) for c in controllers])
+        return lambda: (controllers, future.result(), time.perf_counter() - t1)
 
     def absorb(self, n: int, state: GAState, stats: GenerationStats, dt: float, resimulated=None) -> None:
         """The next n generations, run on the device in dt seconds: their stats (host) and the state after
         them; `resimulated` is what `resimulate(stats)` gave (computed here when None). The champions
         that reproduce their GA score enter the hall of fame."""
         exp = self.exp
-        controllers, resims, resim_s = resimulated or self.resimulate(stats)
+        controllers, resims, resim_s = resimulated or self.resimulate(stats)()
         self.timing["resim_s"] += resim_s
         rep, hof = check_chunk(stats.best, stats.champion, resims, self.state.hall_of_fame)
         state = state.replace(hall_of_fame=hof)  # the hall of fame is the host's

@@ -35,6 +35,7 @@ from mjx_biped.experiment import Experiment
 from mjx_biped.ga.engine import Engine
 from mjx_biped.member_run import MemberRun, RunResult
 from mjx_biped.progress import Progress
+from mjx_biped.resim_pool import ResimPool
 
 _ENGINES: dict[tuple, Engine] = {}
 
@@ -117,11 +118,20 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
         return chunk_fns[n]
 
     started: list[MemberRun] = []
-    pool = ThreadPoolExecutor(max_workers=min(len(runs), os.cpu_count() or 1))
+    workers = min(len(runs), os.cpu_count() or 1)
+    pool = ThreadPoolExecutor(max_workers=workers)
+    procs = ResimPool(workers) if done_here(runs) and use_processes(len(runs)) else None
     try:
         done, total = runs[0].done, exp0.generations
         if done < total:
+            # the host's re-simulation program compiles while the device's does (in each worker, or
+            # here once per distinct objective: members that share it find it compiled)
+            distinct = (
+                list(runs) if procs else list({(r.exp.objective, r.exp.log.record_every): r for r in runs}.values())
+            )
+            warm = pool.submit(lambda: [w() for w in [r.warm_up(procs) for r in distinct]])
             compiled(min(exp0.log.interval, total - done))
+            warm.result()
         for r in runs:
             r.start_sinks()
             started.append(r)
@@ -141,9 +151,9 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
             pending = (n_next, time.perf_counter(), compiled(n_next)(*args)) if n_next > 0 else None
             per = [member_slice(stats, i) for i in range(len(runs))] if batched else [stats]
             # the members' champions re-simulated at once (XLA runs them on the host's cores in parallel)
-            resimulated = list(pool.map(lambda rs: rs[0].resimulate(rs[1]), zip(runs, per, strict=True)))
+            waits = list(pool.map(lambda rs: rs[0].resimulate(rs[1], procs), zip(runs, per, strict=True)))
             for i, r in enumerate(runs):
-                r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, resimulated[i])
+                r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, waits[i]())
             done += n
     except KeyboardInterrupt:
         for r in runs:
@@ -151,10 +161,26 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
         raise
     finally:
         pool.shutdown()
+        if procs:
+            procs.close()
         errors = [e for r in started if (e := r.close()) is not None]
         if errors:
             raise errors[0]
     return [r.finish() for r in runs]
+
+
+def use_processes(members: int) -> bool:
+    """Whether a group re-simulates its champions in worker processes: several members on a host of
+    4+ cores (`MJX_BIPED_RESIM_PROCESSES` = 1 or 0 overrides)."""
+    forced = os.environ.get("MJX_BIPED_RESIM_PROCESSES")
+    if forced in ("0", "1"):
+        return forced == "1"
+    return members > 1 and (os.cpu_count() or 1) >= 4
+
+
+def done_here(runs: Sequence[MemberRun]) -> bool:
+    """Whether any generation is left to run."""
+    return runs[0].done < runs[0].exp.generations
 
 
 def run_evolution(
@@ -169,6 +195,6 @@ def run_evolution(
 ) -> RunResult:
     """Run (or resume) the experiment's GA, writing its run directory under `out_dir`. `resume` on a
     directory without a checkpoint (a run stopped before its first generation) starts afresh."""
-    run = MemberRun(exp, out_dir, engine_for(exp), context_for(exp), sinks, resume, overwrite, progress,
+    run = MemberRun(exp, out_dir, lambda: engine_for(exp), lambda: context_for(exp), sinks, resume, overwrite, progress,
                     metadata, allow_code_change)  # fmt: skip
     return run_group([run], batched=False)[0]

@@ -66,9 +66,10 @@ def _member_run(sweep: Sweep, m: Member, opts: SweepOptions, progress) -> Member
                     resume=resumes,
                 )
             ]
-        return MemberRun(exp, run_dir.path, run_loop.engine_for(exp), run_loop.context_for(exp), sinks, resumes,
-                         opts.overwrite, progress.member(m.name), {"sweep": str(sweep.path), "member": m.name},
-                         opts.allow_code_change)  # fmt: skip
+        meta = {"sweep": str(sweep.path), "member": m.name}
+        engine, context = (lambda: run_loop.engine_for(exp)), (lambda: run_loop.context_for(exp))
+        return MemberRun(exp, run_dir.path, engine, context, sinks, resumes, opts.overwrite, progress.member(m.name),
+                         meta, opts.allow_code_change)  # fmt: skip
     except ConfigError as e:
         where = f"{sweep.path}: member {m.name} ({run_dir.path})"
         raise ConfigError(f"{where}: {e}; --overwrite starts it afresh") from None
@@ -118,6 +119,10 @@ def run_sweep(sweep: Sweep, opts: SweepOptions, progress: SweepProgress | None =
                 results[name] = res
             ran.append(names)
             report.write(sweep)
+            # free the group's compiled programs: on a CPU each holds ~2750 memory mappings, and Linux
+            # allows a process 65530 (tests/conftest.py), so a long sweep must not keep them all
+            run_loop.clear_engines()
+            jax.clear_caches()
     except KeyboardInterrupt:
         report.write(sweep)
         raise
