@@ -150,7 +150,7 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
             n_next = min(exp0.log.interval, total - done - n)
             pending = (n_next, time.perf_counter(), compiled(n_next)(*args)) if n_next > 0 else None
             per = [member_slice(stats, i) for i in range(len(runs))] if batched else [stats]
-            # the members' champions re-simulated at once (XLA runs them on the host's cores in parallel)
+            # the members' champions re-simulated at once: in worker processes (`use_processes`), else threads
             waits = list(pool.map(lambda rs: rs[0].resimulate(rs[1], procs), zip(runs, per, strict=True)))
             for i, r in enumerate(runs):
                 r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, waits[i]())
