@@ -143,7 +143,9 @@ def test_every_key_of_every_message_is_declared_with_its_type():
 def test_the_declared_stats_are_those_a_run_hands_its_loggers():
     terms = tuple(test_log.make_spec().objective.fitness.weights)
     z = np.zeros(1)
-    stats = GenerationStats(z, z, z, z, z, z, z, np.zeros((1, 3)), *({t: z for t in terms} for _ in range(3)), None)
+    scalars = {f.name: z for f in dataclasses.fields(GenerationStats) if f.name not in ("champion", "aux")}
+    per_term = {k: {t: z for t in terms} for k in ("terms_champion", "terms_mean", "terms_std")}
+    stats = GenerationStats(**{**scalars, **per_term, "champion": np.zeros((1, 3)), "aux": None})
     cols = History().extend(stats, 1.0, z, Reproduction(z, z.astype(bool), {t: z for t in terms}, z))
     assert tuple(cols) == embedded.stats_keys(terms)
 
