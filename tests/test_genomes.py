@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
 
 import fitness
 import genomes
@@ -231,7 +232,7 @@ def test_bad_options_name_the_key(name, opts, key):
 
 
 EXTREME = st.one_of(
-    st.sampled_from([np.nan, np.inf, -np.inf, 0.0, -0.0, 3.4e38, -3.4e38, 1e-38]),
+    st.sampled_from([np.nan, np.inf, -np.inf, 0.0, -0.0, 3.4e38, -3.4e38, 1e-38]).map(lambda v: float(np.float32(v))),
     st.floats(width=32, allow_nan=True, allow_infinity=True),
 )
 
@@ -241,8 +242,9 @@ EXTREME = st.one_of(
 @given(data=st.data())
 def test_extreme_genes_decode_without_raising(variant, data):
     enc = ENCODERS[variant]
-    genes = data.draw(st.lists(EXTREME, min_size=enc.size * 2, max_size=enc.size * 2))
-    ctrls = _jit_decode(enc)(jnp.asarray(np.array(genes, np.float32).reshape(2, enc.size)))
+    # a numpy strategy: 438 list elements (staged_linear) tripped hypothesis' filter health check
+    genes = data.draw(hnp.arrays(np.float32, (2, enc.size), elements=EXTREME))
+    ctrls = _jit_decode(enc)(jnp.asarray(genes))
     assert ctrls.K.shape[0] == 2
 
 
