@@ -23,6 +23,7 @@ from pathlib import Path
 import jax
 import numpy as np
 import pytest
+from test_evolve import assert_same_run, deterministic
 
 from mjx_biped import experiment, run_loop
 from mjx_biped.cli.main import main
@@ -146,22 +147,6 @@ def write_sweep(folder: Path, text: str) -> Path:
     return folder / "sw.toml"
 
 
-def deterministic(history) -> dict:
-    return {k: v for k, v in history.columns.items() if k not in TIMING}
-
-
-def assert_same_result(a, b) -> None:
-    """Two RunResults bit-identical: history (but its timing), champions, GA state, champion.json."""
-    da, db = deterministic(a.history), deterministic(b.history)
-    assert list(da) == list(db)
-    for k in da:
-        np.testing.assert_array_equal(da[k], db[k], err_msg=k)
-    np.testing.assert_array_equal(a.history.champions, b.history.champions)
-    for x, y in zip(jax.tree_util.tree_leaves(a.state), jax.tree_util.tree_leaves(b.state), strict=True):
-        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
-    assert a.champion == b.champion
-
-
 def member_files(folder: Path) -> dict:
     """What a member folder holds that must not depend on how it was run: its last checkpoint's arrays
     (GA state, history, champions; not the history's timing), history.csv but its timing, champion.json."""
@@ -239,7 +224,7 @@ def alone(swept, compiles):
 def test_a_batched_member_equals_its_run_alone(swept, alone):
     sweep, result, _, _ = swept
     for name, (res, _) in alone.items():
-        assert_same_result(result.results[name], res)
+        assert_same_run(result.results[name], res)  # history (but timing), champions, GA state, champion.json
         assert json.loads((sweep.out / name / "champion.json").read_text()) == res.champion
     # each varied member really differs from the base in its own run: all three traced paths carry data
     base = deterministic(result.results["m000"].history)
