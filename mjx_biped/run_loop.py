@@ -120,7 +120,8 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
     started: list[MemberRun] = []
     workers = min(len(runs), os.cpu_count() or 1)
     pool = ThreadPoolExecutor(max_workers=workers)
-    procs = ResimPool(workers) if done_here(runs) and use_processes(len(runs)) else None
+    left = runs[0].done < exp0.generations
+    procs = ResimPool(workers) if left and use_processes(len(runs)) else None
     try:
         done, total = runs[0].done, exp0.generations
         if done < total:
@@ -176,11 +177,6 @@ def use_processes(members: int) -> bool:
     if forced in ("0", "1"):
         return forced == "1"
     return members > 1 and (os.cpu_count() or 1) >= 4
-
-
-def done_here(runs: Sequence[MemberRun]) -> bool:
-    """Whether any generation is left to run."""
-    return runs[0].done < runs[0].exp.generations
 
 
 def run_evolution(

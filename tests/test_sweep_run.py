@@ -128,8 +128,8 @@ class Display:
 class StopAfter(SweepProgress):
     """Ctrl-C once every member of group `group` has reported generation `generation` (the group's line)."""
 
-    def __init__(self, members: int, display, group: int, generation: int):
-        super().__init__(members, 1, display)
+    def __init__(self, display, group: int, generation: int):
+        super().__init__(display)
         self.stop_group, self.stop_generation, self.seen = group, generation, set()
 
     def report(self, name, generation, best_ever, steps_per_s, eta_s):
@@ -204,7 +204,7 @@ def swept(sweep_file, compiles):
     sweep = spec.load(sweep_file, out=sweep_file.parent / "out")
     display = Display()
     with compiles.during() as names:
-        result = run_sweep(sweep, SweepOptions(mcap=True), SweepProgress(len(sweep.members), 1, display))
+        result = run_sweep(sweep, SweepOptions(mcap=True), SweepProgress(display))
     return sweep, result, names, display.lines
 
 
@@ -324,7 +324,7 @@ def test_an_interrupted_sweep_resumes_to_the_same_results(swept, tmp_path, capsy
     sweep = spec.load(path, out=out)
     display = Display()
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(sweep, SweepOptions(mcap=False), StopAfter(len(sweep.members), display, group=2, generation=1))
+        run_sweep(sweep, SweepOptions(mcap=False), StopAfter(display, group=2, generation=1))
     statuses = {r["member"]: r["status"] for r in report.rows(sweep)}
     assert statuses == {n: "complete" for n in GROUPS[0]} | {n: "interrupted" for n in GROUPS[1]}
     for name in GROUPS[1]:

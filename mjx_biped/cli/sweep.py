@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  program {i + 1}: {', '.join(names)}")
         return 0
     display = Progress(0, quiet=args.quiet)
-    progress = SweepProgress(len(sweep.members), 1, display)
+    progress = SweepProgress(display)
     exp0 = sweep.members[0].experiment
     progress.message(
         f"{sweep.name}: {len(sweep.members)} member(s) of {sweep.base.name} ({exp0.population} genomes, "

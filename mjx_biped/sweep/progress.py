@@ -12,8 +12,8 @@ from mjx_biped.progress import Progress, duration, number
 class SweepProgress:
     """The sweep's display: group by group, a line once every member of the group has finished a generation."""
 
-    def __init__(self, members: int, groups: int, display: Progress):
-        self.members, self.groups, self.display = members, groups, display
+    def __init__(self, display: Progress):
+        self.display, self.groups = display, 1  # the runner sets `groups` once it has planned them
         self.group, self.names, self.total = 0, [], 0
         self._pending: dict[int, dict[str, tuple[float, float]]] = {}
 

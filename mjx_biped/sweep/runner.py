@@ -95,7 +95,7 @@ def run_sweep(sweep: Sweep, opts: SweepOptions, progress: SweepProgress | None =
     """Run (or continue) every member of the sweep and write its report."""
     if opts.devices is not None:
         sharding.mesh(opts.devices)  # a bad --devices fails before any member is touched
-    progress = progress or SweepProgress(len(sweep.members), 1, Progress(0, quiet=True))
+    progress = progress or SweepProgress(Progress(0, quiet=True))
     runs: dict[str, MemberRun] = {}
     kept = []
     for m in sweep.members:
