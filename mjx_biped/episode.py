@@ -10,13 +10,14 @@ batch is alive, so a population that has all fallen stops early (same metrics).
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
 from mujoco import mjx
 
 from mjx_biped import controllers as ctl
-from mjx_biped import feet
+from mjx_biped import feet, small_linalg
 from mjx_biped.coords import apply_torques, foot_contacts, foot_forces, ground_force, seed_state
 from mjx_biped.disturbance import Push
 from mjx_biped.episode_types import EpisodeConfig, Metrics, Trajectory, initial_metrics
@@ -24,7 +25,8 @@ from mjx_biped.errors import ConfigError
 from mjx_biped.model import GRAVITY, TOTAL_MASS, Biped
 from mjx_biped.struct import pytree
 
-__all__ = ["GRAVITY", "EpisodeConfig", "Metrics", "Trajectory", "broadcast", "episode", "initial_data", "rollout"]
+__all__ = ["GRAVITY", "EpisodeConfig", "Metrics", "Trajectory", "broadcast", "episode", "initial_data", "rollout",
+           "simulate"]  # fmt: skip
 
 
 @pytree
@@ -88,7 +90,8 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     )
     u, cstate = ctl.act(ctrl, c.cstate, x, t, touchdown)
     d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt), foot_forces(biped, d))
-    d_new = mjx.step(biped.mx, d_in)
+    with small_linalg.unrolled():  # no cuSOLVER/cuBLAS calls on 7 x 7 matrices on a GPU (CPU unchanged)
+        d_new = mjx.step(biped.mx, d_in)
     acting = jnp.where(jnp.isfinite(acting), acting, 0.0)  # NaN gains: the step diverges below
 
     finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
@@ -169,15 +172,8 @@ def _frame(biped: Biped, c: _Carry) -> Trajectory:
     )
 
 
-def episode(
-    biped: Biped,
-    ctrl: ctl.Controller,
-    pushes: Push,
-    cfg: EpisodeConfig,
-    qpos0: jnp.ndarray | None = None,
-    qvel0: jnp.ndarray | None = None,
-) -> tuple[Metrics, Trajectory | None]:
-    """Roll one controller for cfg.duration seconds; returns metrics and, if asked, frames."""
+def _start(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: jnp.ndarray | None) -> _Carry:
+    """One episode's carry at t = 0."""
     # a non-finite initial state is an episode fallen at t = 0, simulated from standing
     ok = jnp.bool_(True)
     if qpos0 is not None:
@@ -189,13 +185,12 @@ def episode(
     d = initial_data(biped, qpos0, qvel0)
     x = seed_state(d)
     com = _com(d)
-    m = initial_metrics(ok, cfg.duration, com, x)
     contacts = foot_contacts(biped, d)
     feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
-    c = _Carry(
+    return _Carry(
         d,
         ctl.init_state(x, d.time),
-        m,
+        initial_metrics(ok, cfg.duration, com, x),
         contacts,
         contacts,
         jnp.int32(0),
@@ -205,7 +200,33 @@ def episode(
         jnp.zeros(6),
         jnp.int32(0),
     )
-    step = functools.partial(_step, biped, ctrl, pushes, cfg)
+
+
+Mapper = Callable[[Callable], Callable]  # per-episode f(ctrl, push, carry) -> the same over the batch
+
+
+def simulate(
+    biped: Biped,
+    ctrls: ctl.Controller,
+    pushes: Push,
+    cfg: EpisodeConfig,
+    mapped: Mapper,
+    qpos0: jnp.ndarray | None = None,
+    qvel0: jnp.ndarray | None = None,
+) -> tuple[Metrics, Trajectory | None]:
+    """A batch of episodes for cfg.duration seconds; `mapped(f)` maps a per-episode
+    `f(ctrl, push, carry)` over the batch (vmaps, or the identity for one episode).
+
+    The time loops are outside the mapped step (a loop under vmap is traced once per batching
+    pass, and nested loops multiply those passes): the batch steps together, and stops early
+    once every episode of it has fallen."""
+    if qpos0 is None and qvel0 is None:  # every episode starts standing: one start, broadcast
+        shape = jnp.shape(mapped(lambda ctrl, p, c: jnp.zeros(()))(ctrls, pushes, None))
+        c = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, shape + jnp.shape(a)), _start(biped, cfg, None, None))
+    else:
+        c = mapped(lambda ctrl, p, qv: _start(biped, cfg, *qv))(ctrls, pushes, (qpos0, qvel0))
+    one = mapped(lambda ctrl, p, c: _step(biped, ctrl, p, cfg, c))
+    step = lambda c: one(ctrls, pushes, c)  # noqa: E731
 
     def run(c: _Carry, n: int) -> _Carry:
         if n == 0:
@@ -214,19 +235,35 @@ def episode(
 
     n = cfg.n_steps(biped.config.timestep)
     if cfg.record_every == 0 and 0 < cfg.exit_chunk < n:
-        # chunks while any episode (of the vmapped batch) is alive; the rest, if any, plainly
+        # chunks while any episode of the batch is alive; the rest, if any, plainly
         k = cfg.exit_chunk
-        more = lambda ic: (ic[0] < n // k) & ic[1].m.alive  # noqa: E731
+        more = lambda ic: (ic[0] < n // k) & jnp.any(ic[1].m.alive)  # noqa: E731
         c = jax.lax.while_loop(more, lambda ic: (ic[0] + 1, run(ic[1], k)), (jnp.int32(0), c))[1]
         return run(c, n % k).m, None
     if cfg.record_every == 0:
         return run(c, n).m, None
     k = cfg.record_every
-    first = _frame(biped, c)
-    c, frames = jax.lax.scan(lambda c, _: (lambda c2: (c2, _frame(biped, c2)))(run(c, k)), c, None, length=n // k)
+    frame = mapped(lambda ctrl, p, c: _frame(biped, c))
+    first = frame(ctrls, pushes, c)
+    c, frames = jax.lax.scan(lambda c, _: (lambda c2: (c2, frame(ctrls, pushes, c2)))(run(c, k)), c, None,
+                             length=n // k)  # fmt: skip
     c = run(c, n % k)
+    axis = jnp.ndim(first.time)  # frames stack after the batch axes
     traj = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, frames)
+    traj = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, 0, axis), traj)
     return c.m, traj
+
+
+def episode(
+    biped: Biped,
+    ctrl: ctl.Controller,
+    pushes: Push,
+    cfg: EpisodeConfig,
+    qpos0: jnp.ndarray | None = None,
+    qvel0: jnp.ndarray | None = None,
+) -> tuple[Metrics, Trajectory | None]:
+    """Roll one controller for cfg.duration seconds; returns metrics and, if asked, frames."""
+    return simulate(biped, ctrl, pushes, cfg, lambda f: f, qpos0, qvel0)
 
 
 @functools.partial(jax.jit, static_argnames=("cfg",))
@@ -239,9 +276,7 @@ def rollout(
     qvel0: jnp.ndarray | None = None,
 ) -> tuple[Metrics, Trajectory | None]:
     """`episode` vmapped over the leading axis of `ctrls` and `pushes` (same size B)."""
-    fn = lambda c, p, q, v: episode(biped, c, p, cfg, q, v)  # noqa: E731
-    axes = (0, 0, None if qpos0 is None else 0, None if qvel0 is None else 0)
-    return jax.vmap(fn, in_axes=axes)(ctrls, pushes, qpos0, qvel0)
+    return simulate(biped, ctrls, pushes, cfg, lambda f: jax.vmap(f), qpos0, qvel0)
 
 
 def broadcast(ctrls: ctl.Controller, pushes: Push) -> tuple[ctl.Controller, Push]:

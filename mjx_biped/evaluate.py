@@ -15,7 +15,7 @@ import jax.numpy as jnp
 from fitness.base import Fitness
 from mjx_biped.controllers import Controller
 from mjx_biped.disturbance import Push
-from mjx_biped.episode import EpisodeConfig, Metrics, Trajectory, episode
+from mjx_biped.episode import EpisodeConfig, Metrics, Trajectory, simulate
 from mjx_biped.errors import ConfigError
 from mjx_biped.model import Biped
 
@@ -54,13 +54,16 @@ def score(
 
     Not jitted: call it inside the caller's jit (the GA's generation, `score_jit`).
     """
-    one = lambda c, p: episode(biped, c, p, objective.episode)[0]  # noqa: E731
-    per_scenario = jax.vmap(one, in_axes=(None, 0))
-    metrics = jax.vmap(per_scenario, in_axes=(0, None))(ctrls, scenarios)
+    # the N x E grid: scenarios inside genomes, the time loops outside both
+    grid = lambda f: jax.vmap(jax.vmap(f, in_axes=(None, 0, 0)), in_axes=(0, None, 0))  # noqa: E731
+    metrics = simulate(biped, ctrls, scenarios, objective.episode, grid)[0]
+    return (*scored(metrics, objective), metrics)
+
+
+def scored(metrics: Metrics, objective: Objective) -> tuple[jnp.ndarray, dict[str, jnp.ndarray]]:
+    """(fitness (N,), terms {name: (N,)}) of metrics (N, E)."""
     total, terms = objective.fitness(metrics, objective.episode)
-    fit = _reduce(objective, total)
-    terms = {k: jnp.mean(v, axis=-1) for k, v in terms.items()}  # each term averaged over scenarios
-    return fit, terms, metrics
+    return _reduce(objective, total), {k: jnp.mean(v, axis=-1) for k, v in terms.items()}  # terms: mean over E
 
 
 score_jit = jax.jit(score, static_argnames=("objective",))
@@ -72,6 +75,6 @@ def champion_episodes(
 ) -> tuple[jnp.ndarray, dict[str, jnp.ndarray], Metrics, Trajectory]:
     """One controller under all E scenarios, with trajectories: what logs and replay run."""
     cfg = dataclasses.replace(objective.episode, record_every=record_every)
-    metrics, traj = jax.vmap(lambda p: episode(biped, ctrl, p, cfg), in_axes=0)(scenarios)
+    metrics, traj = simulate(biped, ctrl, scenarios, cfg, lambda f: jax.vmap(f, in_axes=(None, 0, 0)))
     total, terms = objective.fitness(metrics, objective.episode)
     return _reduce(objective, total), {k: jnp.mean(v) for k, v in terms.items()}, metrics, traj

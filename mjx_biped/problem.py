@@ -17,9 +17,11 @@ import jax
 import jax.numpy as jnp
 
 from genomes.base import Encoder
+from mjx_biped.coords import STATE_NAMES
 from mjx_biped.disturbance import Push
 from mjx_biped.episode import Metrics
-from mjx_biped.evaluate import Objective, score
+from mjx_biped.episode_types import initial_metrics
+from mjx_biped.evaluate import Objective, score, scored
 from mjx_biped.ga.engine import EvaluateFn
 from mjx_biped.model import Biped
 
@@ -67,4 +69,14 @@ def biped_evaluate(encoder: Encoder, objective: Objective) -> EvaluateFn:
         biped, scenarios, weights = context
         return score(biped, decode(genomes), scenarios, with_weights(objective, weights))
 
+    def output_shapes(context: Context, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Metrics]:
+        """What `evaluate` returns, for `jax.eval_shape` only: the fitness of episodes' starting metrics,
+        with no simulation traced (the engine sizes the elites' slots with it)."""
+        _, scenarios, weights = context
+        shape = (genomes.shape[0], scenarios.force.shape[0])
+        start = initial_metrics(jnp.bool_(True), objective.episode.duration, jnp.zeros(2), jnp.zeros(len(STATE_NAMES)))
+        metrics = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, shape + jnp.shape(a)), start)
+        return (*scored(metrics, with_weights(objective, weights)), metrics)
+
+    evaluate.output_shapes = output_shapes
     return evaluate

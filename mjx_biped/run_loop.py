@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 
 import genomes.base as genome_registry
-from mjx_biped import model, problem
+from mjx_biped import model, problem, program_cache
 from mjx_biped.champion import GenerationSink
 from mjx_biped.experiment import Experiment
 from mjx_biped.ga.engine import Engine
@@ -112,7 +112,11 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
             shape = f"{who}{exp0.population} genomes x {e} scenario(s) x {steps} steps"
             runs[0].note_all(runs, f"compiling {n} generation(s) per call: {shape}")
             t0 = time.perf_counter()
-            chunk_fns[n] = engine.compile(*args, k=n, batched=batched)
+            folder = program_cache.folder()
+            if folder and program_cache.usable(shard, batched):
+                chunk_fns[n], _ = program_cache.compiled_chunk(engine, *args, n, folder, program_key(exp0))
+            else:
+                chunk_fns[n] = engine.compile(*args, k=n, batched=batched)
             for r in runs:
                 r.timing["compile_s"] += time.perf_counter() - t0
         return chunk_fns[n]

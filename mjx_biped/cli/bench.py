@@ -40,6 +40,12 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     p.add_argument("--sweep", action=argparse.BooleanOptionalAction, default=True,
                    help="roll an impulse sweep per row to check what a lever does to falls")  # fmt: skip
     p.add_argument("--budget", type=float, default=0.0, help="seconds after which no new row starts (0: none)")
+    p.add_argument("--figures", nargs="+", default=None, metavar="NAME",
+                   help="instead of the lever table: the performance figures against their targets "
+                   "(all, or stand_run walk_run ga_vs_bare mcap_overhead native_16k batch_65k compile cpu_default)")
+    p.add_argument("--generations", type=int, default=200,
+                   help="with --figures: generations of the seed-scale standing run (< 200: the rest projected)")
+    p.add_argument("--walk-generations", type=int, default=200, help="the same for the seed-scale walking run")
     p.add_argument("--out", type=Path, default=None,
                    help="write results as JSON here, rewritten after each row (its folder is created)")  # fmt: skip
     return p
@@ -54,6 +60,8 @@ def _write(path: Path, result: dict) -> None:
 def run(args: argparse.Namespace) -> int:
     from mjx_biped import bench  # lazily: discovering subcommands must not load jax
 
+    if args.figures:
+        return _figures(args)
     spec = bench.BenchSpec(
         batches=tuple(args.batch),
         duration=args.duration,
@@ -82,6 +90,27 @@ def run(args: argparse.Namespace) -> int:
     if args.out is not None:
         _write(args.out, result)
     print(bench.table(result))
+    return 0
+
+
+def _figures(args: argparse.Namespace) -> int:
+    from mjx_biped import bench_figures
+
+    names = list(bench_figures.FIGURES) if args.figures == ["all"] else args.figures
+    spec = bench_figures.FigureSpec(generations=args.generations, walk_generations=args.walk_generations,
+                                    repeats=min(args.repeats, 3))  # fmt: skip
+    if args.out is not None:
+        out_folder(args.out.parent)
+        previous = json.loads(args.out.read_text()) if args.out.exists() else {}
+
+    def on_figure(name: str, partial: dict) -> None:
+        print(f"figure {name}: {json.dumps(partial['figures'][name], default=float)}", file=sys.stderr, flush=True)
+        if args.out is not None:  # earlier figures of the file are kept unless measured again
+            merged = {**partial, "figures": {**previous.get("figures", {}), **partial["figures"]}}
+            _write(args.out, merged)
+
+    result = bench_figures.run(names, spec, on_figure, command="mjx-biped bench " + " ".join(sys.argv[1:]))
+    print(bench_figures.table(result))
     return 0
 
 

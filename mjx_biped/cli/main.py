@@ -10,6 +10,7 @@ import pkgutil
 import sys
 
 import mjx_biped.cli as cli_pkg
+from mjx_biped import compile_cache
 from mjx_biped.errors import BipedError
 
 BROKEN_PIPE = 141  # 128 + SIGPIPE: what a C tool's exit status is when its reader goes away
@@ -109,6 +110,7 @@ def _quiet_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run one subcommand; exit status 0 ok, 2 bad input, 141 stdout closed by its reader."""
+    compile_cache.configure()
     try:
         try:
             args = parser().parse_args(argv)

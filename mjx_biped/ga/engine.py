@@ -1,16 +1,18 @@
 """The GA engine: init, ask, tell, and one generation (ask + evaluate + tell) as pure functions.
 
 `evaluate(context, genomes (M, G)) -> (fitness (M,), terms {name: (M,)}, aux)` scores a batch;
-`aux` is any pytree with a leading M axis or None. The engine knows nothing of what is
-evaluated: `context` carries the problem's arrays (a model, scenarios, weights) as traced
-arguments, and `params` the GA's traced hyperparameters, so neither recompiles when it
-changes. `run(state, params, context, k)` is k generations in one jitted `lax.scan`, the
+`aux` is any pytree with a leading M axis or None (an `evaluate.output_shapes` of the same
+signature, if there is one, stands in for it where only the output shapes are needed). The
+engine knows nothing of what is evaluated: `context` carries the problem's arrays (a model,
+scenarios, weights) as traced arguments, and `params` the GA's traced hyperparameters, so
+neither recompiles when it changes. `run(state, params, context, k)` is k generations in one jitted `lax.scan`, the
 per-generation stats stacked. A non-finite fitness, or a genome with a non-finite gene,
 counts as -inf. With `host_hall_of_fame`, `tell` leaves the hall of fame to the caller.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -83,7 +85,9 @@ class Engine:
         sig = (tree, tuple((np.shape(a), jnp.result_type(a)) for a in leaves))
         if sig not in self._info:
             batch = jax.ShapeDtypeStruct((self.structure.children, self.structure.genes), jnp.float32)
-            _, terms, aux = jax.eval_shape(self.evaluate, context, batch)
+            # an evaluation may say its output shapes more cheaply than by being traced whole
+            shapes = getattr(self.evaluate, "output_shapes", self.evaluate)
+            _, terms, aux = jax.eval_shape(shapes, context, batch)
             self._info[sig] = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype), (terms, aux))
         return self._info[sig]
 
@@ -169,6 +173,17 @@ class Engine:
             kw = {} if batched else {"k": k}
             self._compiled[sig] = fn.lower(state, params, context, **kw).compile()
         return self._compiled[sig]
+
+    def chunk(self, k: int) -> ChunkFn:
+        """`run(., ., ., k)` as a plain (unjitted) function, for callers that stage it themselves."""
+        return lambda state, params, context: self._run(state, params, context, k)
+
+    def abstract_run(self, state: GAState, params: Params, context: Any, k: int) -> tuple[GAState, GenerationStats]:
+        """The shapes `run(state, params, context, k)` returns, traced through `evaluate.output_shapes`
+        where it exists (cheaply: no evaluation traced)."""
+        twin = copy.copy(self)
+        twin.evaluate = getattr(self.evaluate, "output_shapes", self.evaluate)
+        return jax.eval_shape(twin.chunk(k), state, params, context)
 
     def _run(self, state: GAState, params: Params, context: Any, k: int) -> tuple[GAState, GenerationStats]:
         return jax.lax.scan(lambda st, _: self.step(st, params, context), state, None, length=k)

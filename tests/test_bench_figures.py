@@ -1,0 +1,59 @@
+"""`mjx-biped bench --figures`: the figures' plumbing on a tiny run (the figures themselves are GPU
+benchmarks: results/bench.md)."""
+
+import pytest
+
+from mjx_biped import bench_figures
+from mjx_biped.errors import ConfigError
+
+TINY = ["run.generations=2", "run.population=8", "episode.duration=0.1", "log.checkpoint_every=0"]
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """default.toml, tiny, twice in child processes with one fresh compile cache."""
+    tmp = tmp_path_factory.mktemp("fig")
+    first = bench_figures.evolve("default.toml", tmp / "a", TINY, tmp / "cache", False, 600)
+    second = bench_figures.evolve("default.toml", tmp / "b", TINY, tmp / "cache", False, 600)
+    return tmp, first, second
+
+
+def test_a_child_run_reports_its_summary_and_fills_the_cache(two_runs):
+    tmp, first, second = two_runs
+    assert first["generations_done"] == 2 and first["population"] == 8
+    assert first["process_wall_s"] > first["wall_s"] > first["compile_s"] > 0
+    assert any((tmp / "cache").iterdir()), "the child wrote no compiled program to the cache"
+    assert second["best_fitness"] == first["best_fitness"]  # a cached program is the program
+
+
+def test_a_failing_child_is_an_error_naming_its_command(tmp_path):
+    with pytest.raises(RuntimeError, match="evolve"):
+        bench_figures.evolve("default.toml", tmp_path / "x", ["run.population=-1"], None, False, 600)
+
+
+def test_a_seed_scale_figure_projects_fewer_generations(monkeypatch):
+    fake = {"process_wall_s": 40.0, "wall_s": 35.0, "compile_s": 15.0}
+    monkeypatch.setattr(bench_figures, "evolve", lambda *a, **k: dict(fake))
+    fig = bench_figures._seed_scale(bench_figures.FigureSpec(), "stand_ga_pd.toml", 20, 120.0)
+    assert fig["projected"] and fig["per_generation_s"] == pytest.approx(1.0)
+    assert fig["value"] == pytest.approx(40.0 + 180 * 1.0) and fig["met"] is False
+
+
+def test_run_records_a_failed_figure_and_goes_on(monkeypatch):
+    def broken(spec):
+        raise RuntimeError("child exited 1")
+
+    monkeypatch.setitem(bench_figures.FIGURES, "broken", broken)
+    fine = {"value": 2.0, "unit": "x", "target": 1.0, "met": True}
+    monkeypatch.setitem(bench_figures.FIGURES, "fine", lambda s: dict(fine))
+    out = bench_figures.run(["broken", "fine"], bench_figures.FigureSpec())
+    assert "child exited 1" in out["figures"]["broken"]["error"] and out["figures"]["fine"]["met"]
+    text = bench_figures.table(out)
+    assert "error: child exited 1" in text and "yes" in text
+
+
+def test_bad_names_and_settings_are_one_line_errors():
+    with pytest.raises(ConfigError, match="unknown nope"):
+        bench_figures.run(["nope"], bench_figures.FigureSpec())
+    with pytest.raises(ConfigError, match="--generations"):
+        bench_figures.FigureSpec(generations=0)

@@ -1,0 +1,88 @@
+"""The program cache: a staged generation chunk found again, bit-identical to one traced here, and
+a damaged entry staged again."""
+
+import jax
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mjx_biped import experiment, program_cache
+from mjx_biped.ga import Engine, GAOptions, from_score
+from mjx_biped.run_loop import run_evolution
+
+G = 5
+
+
+def _engine() -> Engine:
+    return Engine(GAOptions(elitism=2).structure(12, G), np.full(G, -4.0), np.full(G, 4.0), np.ones(G),
+                  from_score(lambda x: -jax.numpy.sum((x - 1.0) ** 2, axis=1)))  # fmt: skip
+
+
+def _args(engine: Engine):
+    state = engine.init(jax.random.PRNGKey(3), jax.random.uniform(jax.random.PRNGKey(4), (12, G), minval=-4, maxval=4))
+    return state, GAOptions(elitism=2).params(G), None
+
+
+def _same(a, b) -> None:
+    for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_found_again_and_bit_identical_to_tracing_here(tmp_path):
+    engine = _engine()
+    args = _args(engine)
+    here = engine.compile(*args, k=3)(*args)
+    first, found_first = program_cache.compiled_chunk(engine, *args, 3, tmp_path, "sphere")
+    again, found_again = program_cache.compiled_chunk(_engine(), *args, 3, tmp_path, "sphere")
+    assert (found_first, found_again) == (False, True)
+    _same(here, first(*args))
+    _same(here, again(*args))
+    other, found_other = program_cache.compiled_chunk(engine, *args, 4, tmp_path, "sphere")  # another chunk size
+    assert not found_other and len(list(tmp_path.iterdir())) == 2
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_a_damaged_entry_is_staged_again(tmp_path, data):
+    engine = _engine()
+    args = _args(engine)
+    folder = tmp_path / data.draw(st.uuids()).hex
+    program_cache.compiled_chunk(engine, *args, 2, folder, "sphere")
+    (path,) = folder.iterdir()
+    blob = path.read_bytes()
+    cut = data.draw(st.integers(0, len(blob) - 1))
+    damaged = data.draw(st.sampled_from(["truncated", "garbage"]))
+    path.write_bytes(blob[:cut] if damaged == "truncated" else blob[:cut] + bytes([blob[cut] ^ 0xFF]) + blob[cut + 1 :])
+    run, found = program_cache.compiled_chunk(engine, *args, 2, folder, "sphere")
+    assert not found
+    _same(engine.compile(*args, k=2)(*args), run(*args))
+    assert program_cache.compiled_chunk(engine, *args, 2, folder, "sphere")[1]  # staged again, whole
+
+
+TINY = """
+[run]
+name = "tiny"
+population = 8
+generations = 2
+[episode]
+duration = 0.2
+[disturbance]
+scenarios = [[{ force = 2000.0, start = 0.1, length = 0.001 }]]
+[log]
+checkpoint_every = 0
+"""
+
+
+def test_an_evolve_run_through_the_cache_is_the_run_without(tmp_path):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    plain = run_evolution(experiment.load(path), tmp_path / "plain")
+    before = jax.config.jax_compilation_cache_dir
+    jax.config.update("jax_compilation_cache_dir", str(tmp_path / "cache"))
+    try:
+        cached = run_evolution(experiment.load(path), tmp_path / "cached")
+    finally:
+        jax.config.update("jax_compilation_cache_dir", before)
+    assert any((tmp_path / "cache" / "mjx-biped-programs").iterdir())
+    assert (tmp_path / "plain" / "champion.json").read_text() == (tmp_path / "cached" / "champion.json").read_text()
+    _same(plain.state, cached.state)
