@@ -40,11 +40,20 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     p.add_argument("--sweep", action=argparse.BooleanOptionalAction, default=True,
                    help="roll an impulse sweep per row to check what a lever does to falls")  # fmt: skip
     p.add_argument("--budget", type=float, default=0.0, help="seconds after which no new row starts (0: none)")
-    p.add_argument("--figures", nargs="+", default=None, metavar="NAME",
-                   help="instead of the lever table: the performance figures against their targets "
-                   "(all, or stand_run walk_run ga_vs_bare mcap_overhead native_16k batch_65k compile cpu_default)")
-    p.add_argument("--generations", type=int, default=200,
-                   help="with --figures: generations of the seed-scale standing run (< 200: the rest projected)")
+    p.add_argument(
+        "--figures",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="instead of the lever table: the performance figures against their targets "
+        "(all, or stand_run walk_run ga_vs_bare mcap_overhead native_16k batch_65k compile cpu_default)",
+    )
+    p.add_argument(
+        "--generations",
+        type=int,
+        default=200,
+        help="with --figures: generations of the seed-scale standing run (< 200: the rest projected)",
+    )
     p.add_argument("--walk-generations", type=int, default=200, help="the same for the seed-scale walking run")
     p.add_argument("--out", type=Path, default=None,
                    help="write results as JSON here, rewritten after each row (its folder is created)")  # fmt: skip
