@@ -9,21 +9,15 @@ from mjx_biped.errors import ConfigError
 TINY = ["run.generations=2", "run.population=8", "episode.duration=0.1", "log.checkpoint_every=0"]
 
 
-@pytest.fixture(scope="module")
-def two_runs(tmp_path_factory):
-    """default.toml, tiny, twice in child processes with one fresh compile cache."""
-    tmp = tmp_path_factory.mktemp("fig")
-    first = bench_figures.evolve("default.toml", tmp / "a", TINY, tmp / "cache", False, 600)
-    second = bench_figures.evolve("default.toml", tmp / "b", TINY, tmp / "cache", False, 600)
-    return tmp, first, second
-
-
-def test_a_child_run_reports_its_summary_and_fills_the_cache(two_runs):
-    tmp, first, second = two_runs
+def test_a_child_run_reports_its_summary_and_fills_the_cache(tmp_path):
+    """default.toml, tiny, in a child process with a fresh compile cache (a cached program is the program:
+    tests/test_program_cache.py)."""
+    first = bench_figures.evolve("default.toml", tmp_path / "a", TINY, tmp_path / "cache", False, 600)
     assert first["generations_done"] == 2 and first["population"] == 8
     assert first["process_wall_s"] > first["wall_s"] > first["compile_s"] > 0
-    assert any((tmp / "cache").iterdir()), "the child wrote no compiled program to the cache"
-    assert second["best_fitness"] == first["best_fitness"]  # a cached program is the program
+    assert "--no-mcap" in first["command"] and "run.population=8" in first["command"]
+    assert any((tmp_path / "cache" / "mjx-biped-programs").iterdir()), "the child staged no program"
+    assert any(p.name.endswith("-cache") for p in (tmp_path / "cache").iterdir()), "nor compiled one into the cache"
 
 
 def test_a_failing_child_is_an_error_naming_its_command(tmp_path):

@@ -12,7 +12,7 @@ import pytest
 
 import genomes
 from mjx_biped import controllers, disturbance, experiment, model
-from mjx_biped.episode import EpisodeConfig, broadcast, rollout
+from mjx_biped.episode import EpisodeConfig, rollout
 from mjx_biped.gait import gait_metrics
 
 ROOT = Path(__file__).parent.parent
@@ -24,9 +24,12 @@ def _biped(solver, **kw):
     return model.load(model.BipedConfig(iterations=solver[0], ls_iterations=solver[1], **kw))
 
 
-def _standing(ctrl, solver, motor_limit):
-    c, p = broadcast(ctrl, disturbance.impulse_sweep(IMPULSES, start=0.5))
-    m, _ = rollout(_biped(solver, motor_limit=motor_limit), c, p, EpisodeConfig(duration=2.0))
+def _standing(solver):
+    """The manual PD (first half of the batch) and the stand_ga_pd champion under the impulse grid."""
+    ctrls = jax.tree_util.tree_map(lambda a, b: jnp.stack([a] * len(IMPULSES) + [b] * len(IMPULSES)),
+                                   controllers.manual_pd(), _champion())  # fmt: skip
+    pushes = disturbance.impulse_sweep(np.concatenate([IMPULSES, IMPULSES]), start=0.5)
+    m, _ = rollout(_biped(solver, motor_limit=float("inf")), ctrls, pushes, EpisodeConfig(duration=2.0))
     return jax.tree_util.tree_map(np.asarray, m)
 
 
@@ -35,10 +38,15 @@ def _champion():
     return genomes.get(doc["encoder"], **doc["encoder_options"]).decode(jnp.asarray(doc["genome"], jnp.float32))
 
 
-@pytest.mark.parametrize("who", ["manual_pd", "stand_ga_pd_champion"])
-def test_standing_survival_and_settling_are_unchanged(who):
-    ctrl = controllers.manual_pd() if who == "manual_pd" else _champion()
-    fast, default = (_standing(ctrl, s, float("inf")) for s in (FAST, DEFAULT))
+@pytest.fixture(scope="module")
+def standing():
+    return {s: _standing(s) for s in (FAST, DEFAULT)}
+
+
+@pytest.mark.parametrize("who", [0, 1], ids=["manual_pd", "stand_ga_pd_champion"])
+def test_standing_survival_and_settling_are_unchanged(standing, who):
+    part = slice(who * len(IMPULSES), (who + 1) * len(IMPULSES))
+    fast, default = (jax.tree_util.tree_map(lambda a: a[part], standing[s]) for s in (FAST, DEFAULT))
     assert 0 < default.alive.sum() < len(IMPULSES)  # the grid crosses the fall boundary
     assert np.array_equal(fast.alive, default.alive), "a push survived at one setting falls at the other"
     both = fast.alive & default.alive

@@ -118,7 +118,7 @@ def _figures(args: argparse.Namespace) -> int:
             merged = {**partial, "figures": {**previous.get("figures", {}), **partial["figures"]}}
             _write(args.out, merged)
 
-    result = bench_figures.run(names, spec, on_figure, command="mjx-biped bench " + " ".join(sys.argv[1:]))
+    result = bench_figures.run(names, spec, on_figure, command="mjx-biped " + " ".join(sys.argv[1:]))
     print(bench_figures.table(result))
     return 0
 
