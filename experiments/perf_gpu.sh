@@ -9,8 +9,9 @@ OUT=${OUT:-/tmp/perf_out}
 DEADLINE=${DEADLINE:-540}
 GENERATIONS=${GENERATIONS:-200}
 WALK_GENERATIONS=${WALK_GENERATIONS:-200}
-FIGURES=${FIGURES:-stand_run batch_65k native_16k compile ga_vs_bare mcap_overhead walk_run}
+FIGURES=${FIGURES-stand_run batch_65k native_16k compile ga_vs_bare walk_run mcap_overhead}
 PROBE=${PROBE:-1}
+VARIANTS=${VARIANTS:-1/4 lib,1/4 unr}  # perf_probe.py names, comma-separated; the first two are also profiled
 mkdir -p "$OUT"
 export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_PREALLOCATE=false
 T0=$SECONDS
@@ -24,14 +25,16 @@ quiet() { grep -v -i "warp\|^W0\|^I0" ; }
 } 2>&1 | quiet | tee "$OUT/machine.txt"
 
 if [[ $PROBE == 1 ]]; then
-  box=$(( $(left) < 210 ? $(left) : 210 ))
-  log "probe (box ${box}s)"
+  box=$(( $(left) < ${PROBE_BOX:-150} ? $(left) : ${PROBE_BOX:-150} ))
+  IFS=, read -r -a variants <<< "$VARIANTS"
+  log "probe (box ${box}s): ${variants[*]}"
   MJX_BIPED_COMPILE_CACHE=off timeout --signal=KILL "$box" python3 experiments/perf_probe.py --out "$OUT/probe" \
-    --budget $((box * 2 / 3)) --repeats 2 --variants "4/8 lib" "4/8 unr" "1/4 lib" "1/4 unr" "1/4 unr u4" \
-    --profile "1/4 lib" "1/4 unr" --profile-steps 100 --big 2>&1 | quiet | tee -a "$OUT/log.txt"
+    --budget $((box * 2 / 3)) --repeats 2 --variants "${variants[@]}" --profile "${variants[@]:0:2}" \
+    --profile-steps 100 --big 2>&1 | quiet | tee -a "$OUT/log.txt"
   rm -rf "$OUT"/probe/trace_*/plugins/profile/*/*.xplane.pb  # the perfetto JSON is what we read
 fi
 box=$(left)
+[[ -z $FIGURES ]] && { log "done"; exit 0; }
 log "figures (box ${box}s): $FIGURES"
 timeout --signal=KILL "$box" python3 -m mjx_biped.cli.bench --figures $FIGURES --generations "$GENERATIONS" \
   --walk-generations "$WALK_GENERATIONS" --out "$OUT/figures.json" 2>&1 | quiet | tee -a "$OUT/log.txt"

@@ -7,7 +7,7 @@ Stages (each skipped once the budget is spent; results rewritten after every row
    pushes at 0.5 s) for each variant: solver iterations/line-search iterations, the time loop's
    unroll, and MJX's 7 x 7 Cholesky calls as the library (cuSOLVER/cuBLAS) or unrolled
    (`mjx_biped.small_linalg`). Steps/s (median of repeats) and the sweep's outcomes against the
-   default (4/8, library) episode by episode.
+   first variant's, episode by episode.
 2. profile: `jax.profiler` traces of a short rollout per variant; GPU kernels per step, their
    busy time per step, and the top kernels by time.
 3. big batch: steps/s at --big-batch for the best variant and the default solver.
@@ -116,15 +116,15 @@ def main() -> int:
         row, program = variant_program(*v, args.batch, args.duration, args.repeats)
         m = jax.tree_util.tree_map(np.asarray, program(bench.sweep_pushes(args.batch, args.duration / 2)))
         row["sweep"] = bench.sweep_summary(m, impulses)
-        if ref is None and v[0] == "4/8 lib":
-            ref = m
-        elif ref is not None:
-            row["sweep_vs_default"] = bench.compare_sweeps(ref, m)
+        if ref is None:  # the first variant is the reference
+            ref, result["reference"] = m, v[0]
+        else:
+            row["sweep_vs_reference"] = bench.compare_sweeps(ref, m)
         row["ms_per_step"] = 1e3 * row["median_s"] / row["n_steps"]
         result["levers"].append(row)
         save()
         print(f"{v[0]:12} compile {row['compile_s']:6.1f} s  {row['steps_per_s'] / 1e6:7.3f} M steps/s  "
-              f"{row['ms_per_step']:.3f} ms/step  agree {row.get('sweep_vs_default', {}).get('alive_agree')}",
+              f"{row['ms_per_step']:.3f} ms/step  agree {row.get('sweep_vs_reference', {}).get('alive_agree')}",
               flush=True)  # fmt: skip
 
     for name in args.profile:
