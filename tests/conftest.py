@@ -1,9 +1,17 @@
 """Shared fixtures: one biped model per session (MJX compiles are the expensive part)."""
 
+import os
+
 import jax
 import pytest
 
 from mjx_biped import model, run_loop
+
+# No persistent compilation or program cache in tests (`mjx_biped.compile_cache`): every CLI call in
+# this process (and every child it starts) compiles afresh, so compile counts and timings are the
+# program's own and nothing is written to the user's cache folder. tests/test_program_cache.py and
+# tests/test_bench_figures.py turn it on for what they check.
+os.environ["MJX_BIPED_COMPILE_CACHE"] = "off"
 
 
 @pytest.fixture(scope="session")
