@@ -185,6 +185,7 @@ def run(names: list[str], spec: FigureSpec, on_figure: Callable[[str, dict], Non
         except (RuntimeError, subprocess.TimeoutExpired) as e:
             fig = {"error": str(e)[-1000:]}
         fig["seconds"] = time.perf_counter() - t0
+        fig["bench_command"] = command  # each figure its own: a results file may merge several runs
         out["figures"][name] = fig
         on_figure(name, out)
     return out
