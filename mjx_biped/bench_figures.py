@@ -182,8 +182,8 @@ def run(names: list[str], spec: FigureSpec, on_figure: Callable[[str, dict], Non
         t0 = time.perf_counter()
         try:
             fig = FIGURES[name](spec)
-        except (RuntimeError, subprocess.TimeoutExpired) as e:
-            fig = {"error": str(e)[-1000:]}
+        except Exception as e:  # noqa: BLE001 (a failed child, a missing summary: the other figures go on)
+            fig = {"error": f"{type(e).__name__}: {e}"[-1000:]}
         fig["seconds"] = time.perf_counter() - t0
         fig["bench_command"] = command  # each figure its own: a results file may merge several runs
         out["figures"][name] = fig

@@ -12,6 +12,7 @@ from mjx_biped import model, run_loop
 # program's own and nothing is written to the user's cache folder. tests/test_program_cache.py and
 # tests/test_bench_figures.py turn it on for what they check.
 os.environ["MJX_BIPED_COMPILE_CACHE"] = "off"
+jax.config.update("jax_compilation_cache_dir", None)  # jax read the environment on import
 
 
 @pytest.fixture(scope="session")

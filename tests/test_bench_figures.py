@@ -43,7 +43,7 @@ def test_run_records_a_failed_figure_and_goes_on(monkeypatch):
     out = bench_figures.run(["broken", "fine"], bench_figures.FigureSpec())
     assert "child exited 1" in out["figures"]["broken"]["error"] and out["figures"]["fine"]["met"]
     text = bench_figures.table(out)
-    assert "error: child exited 1" in text and "yes" in text
+    assert "error: RuntimeError: child exited 1" in text and "yes" in text
 
 
 def test_bad_names_and_settings_are_one_line_errors():
