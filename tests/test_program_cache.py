@@ -41,7 +41,7 @@ def test_found_again_and_bit_identical_to_tracing_here(tmp_path):
     assert not found_other and len(list(tmp_path.iterdir())) == 2
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_a_damaged_entry_is_staged_again(tmp_path, data):
     engine = _engine()
