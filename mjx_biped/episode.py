@@ -1,7 +1,8 @@
 """Batched episodes: one controller per episode rolled for T seconds with `lax.scan`.
 
-`rollout(biped, controllers, pushes, cfg)` vmaps `episode` over a leading population axis
-and is the one jitted entry point. A fallen or diverged (NaN) episode keeps a frozen,
+`rollout(biped, controllers, pushes, cfg)` runs a leading population axis of episodes and is
+the one jitted entry point; `simulate` is the loop under it (and under the GA's N x E grid):
+time loops outside, the step vmapped inside. A fallen or diverged (NaN) episode keeps a frozen,
 finite state and stops accumulating metrics: "fallen at that step", never an exception.
 Without a trajectory, time runs in chunks of `exit_chunk` steps while any episode of the
 batch is alive, so a population that has all fallen stops early (same metrics).

@@ -63,7 +63,7 @@ def _platforms() -> tuple[str, ...]:
 
 
 def _cho_factor(a, lower=False, overwrite_a=False, check_finite=True):
-    factor, solve = _LIBRARY
+    factor = _LIBRARY[0]
     platforms = _platforms()
     if not platforms or a.ndim != 2 or lower:
         return factor(a, lower=lower, overwrite_a=overwrite_a, check_finite=check_finite)
@@ -73,7 +73,7 @@ def _cho_factor(a, lower=False, overwrite_a=False, check_finite=True):
 
 
 def _cho_solve(c_and_lower, b, overwrite_b=False, check_finite=True):
-    factor, solve = _LIBRARY
+    solve = _LIBRARY[1]
     c, lower = c_and_lower
     platforms = _platforms()
     if not platforms or c.ndim != 2 or lower or b.ndim > 2:

@@ -85,9 +85,7 @@ class Engine:
         sig = (tree, tuple((np.shape(a), jnp.result_type(a)) for a in leaves))
         if sig not in self._info:
             batch = jax.ShapeDtypeStruct((self.structure.children, self.structure.genes), jnp.float32)
-            # an evaluation may say its output shapes more cheaply than by being traced whole
-            shapes = getattr(self.evaluate, "output_shapes", self.evaluate)
-            _, terms, aux = jax.eval_shape(shapes, context, batch)
+            _, terms, aux = jax.eval_shape(self._shapes(), context, batch)
             self._info[sig] = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype), (terms, aux))
         return self._info[sig]
 
@@ -182,8 +180,12 @@ class Engine:
         """The shapes `run(state, params, context, k)` returns, traced through `evaluate.output_shapes`
         where it exists (cheaply: no evaluation traced)."""
         twin = copy.copy(self)
-        twin.evaluate = getattr(self.evaluate, "output_shapes", self.evaluate)
+        twin.evaluate = self._shapes()
         return jax.eval_shape(twin.chunk(k), state, params, context)
+
+    def _shapes(self) -> EvaluateFn:
+        """The evaluation for shapes only: its `output_shapes` if it says them more cheaply than a whole trace."""
+        return getattr(self.evaluate, "output_shapes", self.evaluate)
 
     def _run(self, state: GAState, params: Params, context: Any, k: int) -> tuple[GAState, GenerationStats]:
         return jax.lax.scan(lambda st, _: self.step(st, params, context), state, None, length=k)
