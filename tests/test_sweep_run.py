@@ -385,6 +385,16 @@ def test_bad_devices_is_exit_2_before_any_member_is_touched(tmp_path, capsys, no
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("pair, expected", [("bogus", "--set 'bogus': expected table.key=value"),
+                                            ("ga.elitism=-1", "member m000 (run.population=12, ")])  # fmt: skip
+def test_a_bad_command_set_is_exit_2_before_any_member_is_touched(tmp_path, capsys, no_compile, pair, expected):
+    path = write_sweep(tmp_path, SWEEP)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--set", pair]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and expected in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
+
+
 def test_dry_run_lists_members_and_programs(tmp_path, capsys, no_compile):
     path = write_sweep(tmp_path, SWEEP)
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--dry-run"]) == 0

@@ -297,3 +297,31 @@ def test_random_bytes_load_or_raise_config_error(tmp_path, data):
     p = tmp_path / "bytes.toml"
     p.write_bytes(data if isinstance(data, bytes) else data.encode())
     loads_or_config_error(p)
+
+
+def test_command_sets_join_the_file_set(tmp_path):
+    """`mjx-biped sweep --set k=v`: added to [set] for every member, replacing a [set] key of that name;
+    a key the file varies is refused, naming it."""
+    p = sweep_file(tmp_path, 'seeds = [0, 1]\n[set]\n"run.generations" = 5\n"ga.elitism" = 2\n')
+    s = spec.load(p, sets=[(["run", "generations"], 2), (["run", "population"], 12)])
+    assert s.fixed == {"ga.elitism": 2, "run.generations": 2, "run.population": 12}
+    assert [(m.experiment.generations, m.experiment.population, m.experiment.ga.elitism) for m in s.members] == [
+        (2, 12, 2),
+        (2, 12, 2),
+    ]
+    with pytest.raises(ConfigError, match=r"sweep.toml: seeds: also given as --set run.seed"):
+        spec.load(p, sets=[(["run", "seed"], 3)])
+    with pytest.raises(ConfigError, match=r"member m000 \(run.seed=0\): run.population: must be >= 2, got -1"):
+        spec.load(p, sets=[(["run", "population"], -1)])
+
+
+def test_study_sweeps_are_five_seeds_with_seed_0_first():
+    """experiments/sweeps/study_*.toml (experiments/study.py): every GA row of the seed study, 5 seeds."""
+    files = sorted(SWEEPS.glob("study_*.toml"))
+    assert len(files) == 7
+    for f in files:
+        s = spec.load(f)
+        seeds = [m.experiment.seed for m in s.members]
+        assert seeds[0] == 0 and sorted(set(seeds)) == [0, 1, 2, 3, 4], f.name
+        assert {m.experiment.population for m in s.members} == {1000}, f.name
+        assert {m.experiment.generations for m in s.members} == {200}, f.name

@@ -6,6 +6,7 @@ import argparse
 import sys
 import time
 
+from mjx_biped import experiment
 from mjx_biped.errors import ConfigError
 from mjx_biped.log import LOG_NAME
 from mjx_biped.progress import Progress, duration
@@ -21,6 +22,10 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
         help="run a sweep file: a base experiment x a grid of overrides and seeds, members of one shape as one program",
     )
     p.add_argument("sweep", help="sweep TOML file (see experiments/sweep_*.toml and docs/sweeps.md)")
+    p.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+        help="add to the file's [set] for every member, e.g. --set run.population=64 (value parsed as TOML)",
+    )  # fmt: skip
     p.add_argument("--out", help="sweep directory (default: the file's `out`, else results/sweeps/<name>)")
     p.add_argument(
         "--overwrite", action="store_true",
@@ -42,7 +47,7 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    sweep = spec.load(args.sweep, out=args.out)
+    sweep = spec.load(args.sweep, out=args.out, sets=experiment.parse_overrides(args.overrides))
     if args.scene_scenarios < 0:
         raise ConfigError(f"--scene-scenarios: must be >= 0, got {args.scene_scenarios}")
     if args.devices is not None and args.devices < 1:
@@ -74,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_sweep(sweep, opts, progress)
     except KeyboardInterrupt:
-        again = f"mjx-biped sweep {args.sweep}" + (f" --out {args.out}" if args.out else "")
+        again = " ".join(["mjx-biped sweep", args.sweep, *(f"--set {o}" for o in args.overrides)])
+        again += f" --out {args.out}" if args.out else ""
         print(f"interrupted: finished members and checkpoints kept; continue with: {again}", file=sys.stderr)
         return 130
     if not args.quiet:

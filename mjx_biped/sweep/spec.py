@@ -22,7 +22,7 @@ import json
 import math
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -211,9 +211,14 @@ def _header(doc: dict, path: Path, fail: Fail) -> tuple[Path, str, str, float | 
     return Path(os.path.normpath(path.parent / doc["base"])), name, out, target
 
 
-def _axes(doc: dict, name: str, fail: Fail) -> tuple[dict, list[tuple[str, str, list]], list[dict]]:
-    """[set] as {key: value}; seeds and grid as (label, key, candidates), seeds first; zip as its rows."""
+def _axes(
+    doc: dict, name: str, fail: Fail, sets: Sequence[tuple[list[str], Any]] = ()
+) -> tuple[dict, list[tuple[str, str, list]], list[dict]]:
+    """[set] (then the command's `sets`, which replace a [set] key of the same name) as {key: value};
+    seeds and grid as (label, key, candidates), seeds first; zip as its rows."""
     fixed = _flatten("set", doc.get("set", {}), fail, leaf_list=False)
+    given = {".".join(p): v for p, v in sets}
+    fixed = {k: v for k, v in fixed.items() if k not in given} | given
     grid = _flatten("grid", doc.get("grid", {}), fail, leaf_list=True)
     zipped = _flatten("zip", doc.get("zip", {}), fail, leaf_list=True)
     varied: list[tuple[str, str, list]] = []
@@ -223,7 +228,8 @@ def _axes(doc: dict, name: str, fail: Fail) -> tuple[dict, list[tuple[str, str, 
             fail(f"seeds: expected a non-empty array of values, got {show(seeds)}")
         varied.append(("seeds", SEED_KEY, seeds))
     varied += [(f"grid.{k}", k, v) for k, v in grid.items()]
-    labelled = [(f"set.{k}", k) for k in fixed] + [(lab, k) for lab, k, _ in varied] + [(f"zip.{k}", k) for k in zipped]
+    labelled = [(f"--set {k}" if k in given else f"set.{k}", k) for k in fixed]
+    labelled += [(lab, k) for lab, k, _ in varied] + [(f"zip.{k}", k) for k in zipped]
     _check_keys(labelled, name, fail)
     for label, _, values in varied:
         _no_repeats(label, values, fail)
@@ -239,8 +245,9 @@ def _axes(doc: dict, name: str, fail: Fail) -> tuple[dict, list[tuple[str, str, 
     return fixed, varied, rows
 
 
-def load(path: str | Path, out: str | Path | None = None) -> Sweep:
-    """Read and check a sweep file and resolve every member's experiment; `out` replaces the file's out.
+def load(path: str | Path, out: str | Path | None = None, sets: Sequence[tuple[list[str], Any]] = ()) -> Sweep:
+    """Read and check a sweep file and resolve every member's experiment; `out` replaces the file's out,
+    `sets` (`experiment.parse_overrides` pairs, the command's --set) are added to its [set].
     Experiment warnings go to stderr, once each (with how many members they concern)."""
     path = Path(path)
 
@@ -249,7 +256,7 @@ def load(path: str | Path, out: str | Path | None = None) -> Sweep:
 
     doc = read_toml(path, "sweep")
     base, name, file_out, target = _header(doc, path, fail)
-    fixed, varied, rows = _axes(doc, name, fail)  # every sweep-level check before the first member resolves
+    fixed, varied, rows = _axes(doc, name, fail, sets)  # every sweep-level check before the first member resolves
     try:
         raw = read_toml(base, "experiment")
     except ConfigError as e:

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# .whl_slim/: the wheels a GA run needs on the device machine, small enough to travel with the
+# working tree (the device copies tree + carry, 64 MiB in all; .whl/ alone is 41 MB).
+# mujoco's wheel loses mujoco/experimental (the studio viewer, 41 of its 73 MB unpacked) and
+# the Filament renderer, which no GA run, sweep or replay imports; its RECORD is kept in step.
+#   ../shared/device/fetch-wheels.sh ... (fills .whl/), then: bash experiments/slim_wheels.sh
+#   device: python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
+#           --target /tmp/site .whl_slim/*.whl && export PYTHONPATH=/tmp/site:$PWD   (carry .whl_slim)
+set -euo pipefail
+SRC=${SRC:-.whl}
+DST=${DST:-.whl_slim}
+rm -rf "$DST" && mkdir -p "$DST"
+for w in mujoco_mjx trimesh mcap lz4 zstandard typing_extensions; do cp "$SRC"/$w-*.whl "$DST"/; done
+wheel=$(basename "$SRC"/mujoco-[0-9]*.whl)
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+( cd "$tmp" && unzip -q "$OLDPWD/$SRC/$wheel" && rm -rf mujoco/experimental mujoco/_render_filament*.so &&
+  info=$(ls -d mujoco-*.dist-info) && grep -v -e '^mujoco/experimental/' -e '_render_filament' "$info/RECORD" > R &&
+  mv R "$info/RECORD" && zip -q -r -9 "$OLDPWD/$DST/$wheel" mujoco "$info" )
+du -sh "$DST"
