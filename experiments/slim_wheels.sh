@@ -7,14 +7,18 @@
 #   device: python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade \
 #           --target /tmp/site .whl_slim/*.whl && export PYTHONPATH=/tmp/site:$PWD   (carry .whl_slim)
 set -euo pipefail
-SRC=${SRC:-.whl}
+SRC=$(cd "${SRC:-.whl}" && pwd)
 DST=${DST:-.whl_slim}
-rm -rf "$DST" && mkdir -p "$DST"
-for w in mujoco_mjx trimesh mcap lz4 zstandard typing_extensions; do cp "$SRC"/$w-*.whl "$DST"/; done
-wheel=$(basename "$SRC"/mujoco-[0-9]*.whl)
+rm -rf "$DST" && mkdir -p "$DST" && DST=$(cd "$DST" && pwd)
+for w in mujoco_mjx trimesh mcap lz4 zstandard typing_extensions; do
+  ls "$SRC"/$w-*.whl > /dev/null 2>&1 || { echo "error: $SRC has no $w wheel (fetch it first)" >&2; exit 2; }
+  cp "$SRC"/$w-*.whl "$DST"/
+done
+wheels=("$SRC"/mujoco-[0-9]*.whl)
+[[ ${#wheels[@]} == 1 && -f ${wheels[0]} ]] || { echo "error: expected one mujoco wheel in $SRC" >&2; exit 2; }
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-( cd "$tmp" && unzip -q "$OLDPWD/$SRC/$wheel" && rm -rf mujoco/experimental mujoco/_render_filament*.so &&
+( cd "$tmp" && unzip -q "${wheels[0]}" && rm -rf mujoco/experimental mujoco/_render_filament*.so &&
   info=$(ls -d mujoco-*.dist-info) && grep -v -e '^mujoco/experimental/' -e '_render_filament' "$info/RECORD" > R &&
-  mv R "$info/RECORD" && zip -q -r -9 "$OLDPWD/$DST/$wheel" mujoco "$info" )
+  mv R "$info/RECORD" && zip -q -r -9 "$DST/$(basename "${wheels[0]}")" mujoco "$info" )
 du -sh "$DST"

@@ -24,6 +24,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -54,40 +55,54 @@ def card() -> str:
     return f"CPU ({os.cpu_count()} cores)"
 
 
-def ga(root: Path, only: list[str], jobs: int, scale: str) -> int:
-    names = only or list(SWEEP_NAMES)
-    unknown = sorted(set(names) - set(SWEEP_NAMES))
+def _unknown(what: str, names: list[str], known: tuple[str, ...]) -> bool:
+    unknown = sorted(set(names) - set(known))
     if unknown:
-        print(f"error: --only: unknown sweep(s) {', '.join(unknown)}; the study's: {', '.join(SWEEP_NAMES)}",
-              file=sys.stderr)  # fmt: skip
-        return 2
-    running, rc = [], 0
+        print(
+            f"error: --only: unknown {what}(s) {', '.join(unknown)}; the study's: {', '.join(known)}", file=sys.stderr
+        )
+    return bool(unknown)
+
+
+def ga(root: Path, names: list[str], jobs: int, scale: str, overwrite: bool) -> int:
+    """Each GA row's sweep; run.json (the command and the card) is written once its sweep ends with
+    its members complete or checkpointed (exit 0 or 130), so a failed start keeps the old one."""
+    running: list[tuple[subprocess.Popen, Path, dict]] = []
+    failed = 0
+
+    def reap(p: subprocess.Popen, folder: Path, record: dict) -> None:
+        nonlocal failed
+        rc = p.wait()
+        if rc in (0, 130):
+            (folder / "run.json").write_text(json.dumps(record, indent=1) + "\n")
+        if rc != 0:
+            failed += 1
+            print(f"error: {record['command']} exited {rc}", file=sys.stderr)
+
     for name in names:
         sets = []
         if scale == "cpu":
             gens = CPU_SCALE.get(name, CPU_SCALE["generations"])
             sets = ["--set", f"run.population={CPU_SCALE['population']}", "--set", f"run.generations={gens}"]
         cmd = _cli("sweep", sweep_file(name), "--out", str(root / name), "--no-mcap", *sets)
-        (root / name).mkdir(parents=True, exist_ok=True)
-        (root / name / "run.json").write_text(json.dumps({"command": _shown(cmd), "card": card()}, indent=1) + "\n")
+        cmd += ["--overwrite"] if overwrite else []
         print(f"$ {_shown(cmd)}", flush=True)
-        running.append(subprocess.Popen(cmd))
+        running.append((subprocess.Popen(cmd), root / name, {"command": _shown(cmd), "card": card()}))
         while len(running) >= jobs:
-            rc = max(rc, running.pop(0).wait())
-    for p in running:
-        rc = max(rc, p.wait())
-    return rc
+            reap(*running.pop(0))
+    for r in running:
+        reap(*r)
+    return 1 if failed else 0
 
 
-def evaluate(root: Path, only: list[str]) -> int:
-    rows = [r for r in ROWS if not only or r.key in only]
-    for row in rows:
+def evaluate(root: Path, keys: list[str]) -> int:
+    for row in [r for r in ROWS if r.key in keys]:
         out = root / "eval" / row.key
         if row.ga:
             m = table.fixed_member(root, row)
             if m is None:
-                print(f"skip {row.key}: no fixed-seed member under {root / row.sweep}", file=sys.stderr)
-                continue
+                print(f"error: {row.key}: no fixed-seed member under {root / row.sweep}", file=sys.stderr)
+                return 1
             base, sets = evaluation(row, str(m.path / "config.toml"), str(m.path / "champion.json"))
         else:
             base, sets = evaluation(row, row.experiment, None)
@@ -133,23 +148,40 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("stage", choices=("all", "ga", "eval", "media", "table"))
     p.add_argument("--root", default="results/study", help="the study's folder (default results/study)")
     p.add_argument("--readme", default="results/README.md", help="table: the page whose table it rewrites")
-    p.add_argument("--only", nargs="*", default=[], help="ga: sweeps; eval: rows (default: all)")
+    p.add_argument("--only", nargs="*", default=[], help="sweeps (ga) and rows (eval) to run (default: all)")
     p.add_argument("--jobs", type=int, default=1, help="ga: sweeps run at once (on one GPU they overlap)")
     p.add_argument("--scale", choices=("seed", "cpu"), default="seed", help="ga: the seed's 1000 x 200, or 64 x 12")
+    p.add_argument("--overwrite", action="store_true", help="ga: rerun members that hold other runs (another "
+                   "scale, or other code: the committed ones keep no checkpoint)")  # fmt: skip
     a = p.parse_args(argv)
     root = Path(a.root)
     stages = ("ga", "eval", "media", "table") if a.stage == "all" else (a.stage,)
+    rows = tuple(r.key for r in ROWS)
+    if a.stage == "ga" and _unknown("sweep", a.only, SWEEP_NAMES):
+        return 2
+    if a.stage == "eval" and _unknown("row", a.only, rows):
+        return 2
+    if a.stage == "all" and _unknown("sweep or row", a.only, SWEEP_NAMES + rows):
+        return 2
+    walls = {}
     for stage in stages:
+        t0 = time.perf_counter()
         if stage == "ga":
-            rc = ga(root, a.only, max(a.jobs, 1), a.scale)
+            rc = ga(root, [n for n in SWEEP_NAMES if not a.only or n in a.only], max(a.jobs, 1), a.scale, a.overwrite)
         elif stage == "eval":
-            rc = evaluate(root, a.only)
+            rc = evaluate(root, [k for k in rows if not a.only or k in a.only])
         elif stage == "media":
             rc = media(root)
         else:
             rc = write_table(root, Path(a.readme))
+        walls[stage] = round(time.perf_counter() - t0, 1)
+        print(f"stage {stage}: {walls[stage]:.0f} s", flush=True)
         if rc:
             return rc
+    if a.stage == "all":
+        record = {"command": shlex.join(["python", "experiments/study.py", *(argv or sys.argv[1:])]), "card": card(),
+                  "stages_s": walls, "total_s": round(sum(walls.values()), 1)}  # fmt: skip
+        (root / "wall.json").write_text(json.dumps(record, indent=1) + "\n")
     return 0
 
 

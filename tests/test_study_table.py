@@ -82,3 +82,24 @@ def test_rows_name_existing_files(in_repo):
     for row in rows.ROWS:
         assert Path(rows.sweep_file(row.sweep) if row.ga else row.experiment).is_file(), row.key
     assert len({r.key for r in rows.ROWS}) == len(rows.ROWS)
+
+
+def _walker(alive0: bool) -> dict:
+    return {"falls": not alive0, "time_to_fall": 10.0 if alive0 else 4.4, "steps": 7, "distance": 2.0, "speed": 0.5,
+            "cost_of_transport": 1.0, "torque_peak": [1, 2, 3], "torque_rms": [1, 2, 3], "pushes": 32,
+            "pushes_survived": 0, "walking_at_pushes": alive0, "duration": 10.0, "reproduces": True}  # fmt: skip
+
+
+def test_a_walker_that_falls_unpushed_is_not_scored_on_its_pushes():
+    row = next(r for r in rows.ROWS if r.kind == "walk")
+    assert "pushes not scored (falls unpushed)" in table._ours(row, _walker(False))
+    assert "survives 0/32 pushes" in table._ours(row, _walker(True))
+
+
+def test_a_push_at_the_top_of_the_grid_is_a_lower_bound():
+    row = next(r for r in rows.ROWS if r.kind == "stand")
+    ev = {"stands": True, "stands_seed_push": True, "settled": True, "settling_s": 0.5, "push_forward": 80.0,
+          "push_backward": 44.0, "push_max": 80.0, "torque_peak": [1, 2, 3], "torque_rms": [1, 2, 3],
+          "reproduces": False}  # fmt: skip
+    text = table._ours(row, ev)
+    assert "**>= 80 N s forward, 44 N s back**" in text and text.endswith(" †")

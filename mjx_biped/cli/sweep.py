@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import time
 
@@ -79,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = run_sweep(sweep, opts, progress)
     except KeyboardInterrupt:
-        again = " ".join(["mjx-biped sweep", args.sweep, *(f"--set {o}" for o in args.overrides)])
-        again += f" --out {args.out}" if args.out else ""
+        again = shlex.join(["mjx-biped", "sweep", args.sweep, *(a for o in args.overrides for a in ("--set", o)),
+                            *(["--out", args.out] if args.out else [])])  # fmt: skip
         print(f"interrupted: finished members and checkpoints kept; continue with: {again}", file=sys.stderr)
         return 130
     if not args.quiet:

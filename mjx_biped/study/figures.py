@@ -23,11 +23,16 @@ def _pyplot():
     return plt
 
 
-def best_ever(history: Path) -> tuple[np.ndarray, np.ndarray]:
-    """generation and best_ever columns of a history.csv."""
+def best_ever(history: Path) -> tuple[np.ndarray, np.ndarray, bool]:
+    """A history.csv's generations and best-ever fitness; where no champion has reproduced yet (best_ever
+    not finite), the best re-simulated so far instead, and False."""
     with history.open(newline="") as f:
         rows = list(csv.DictReader(f))
-    return np.array([int(r["generation"]) for r in rows]), np.array([float(r["best_ever"]) for r in rows])
+    g = np.array([int(r["generation"]) for r in rows])
+    best = np.array([float(r["best_ever"]) for r in rows])
+    resim = np.maximum.accumulate(np.nan_to_num(np.array([float(r["fitness_resim"]) for r in rows]), nan=-np.inf))
+    ok = np.isfinite(best)
+    return g, np.where(ok, best, resim), bool(ok.all())
 
 
 def fitness_curves(root: Path, out: Path) -> Path | None:
@@ -40,8 +45,9 @@ def fitness_curves(root: Path, out: Path) -> Path | None:
                              squeeze=False)  # fmt: skip
     for ax, row in zip(axes.flat, ga, strict=False):
         for m in members(root, row):
-            g, f = best_ever(m.path / "history.csv")
-            ax.plot(g, f, lw=1.2, label=f"seed {m.seed}")
+            g, f, reproduced = best_ever(m.path / "history.csv")
+            label = f"seed {m.seed}" + ("" if reproduced else " (dashed: none reproduced yet)")
+            ax.plot(g, f, lw=1.2, ls="-" if reproduced else "--", label=label)
         ax.set_title(row.title, fontsize=9)
         ax.set_xlabel("generation", fontsize=8)
         ax.set_ylabel("best ever fitness", fontsize=8)
@@ -82,7 +88,7 @@ def push_survival(root: Path, out: Path) -> Path | None:
             b.scatter(start[k], np.full(k.sum(), i) + 0.15 * sign, c=colour[k], marker=marker, s=18)
     b.set_yticks(range(len(walk)), [r.title for r in walk], fontsize=7)
     b.set(xlabel="push time (s), 10 N s forward (^) and back (v)",
-          title="walkers: green survived, red fell, grey fell before")  # fmt: skip
+          title="walkers: green survived, red fell, grey not scored")  # fmt: skip
     fig.tight_layout()
     fig.savefig(out, dpi=80)
     plt.close(fig)

@@ -53,7 +53,7 @@ ROWS = (
     Row("ga_pd", "GA PD (seed's fitness)", "handles a significant push, much higher torques", "stand",
         sweep="stand_ga_pd"),
     Row("ga_pd_torque", "GA PD (torque-aware fitness)", "- (not tried)", "stand", sweep="stand_ga_pd_torque"),
-    Row("ga_staged_linear", "GA 3-stage linear (219 genes)", "no step", "walk", sweep="walk_ga_staged_linear"),
+    Row("ga_staged_linear", "GA 3-stage linear (237 genes)", "no step", "walk", sweep="walk_ga_staged_linear"),
     Row("ga_staged_pd", "GA 3-stage PD (39 genes)", "at most one step", "walk", sweep="walk_ga_staged_pd"),
     Row("flipper", "GA 3-stage PD, ankle limit off (flipper)", "at most one step (flips)", "walk",
         sweep="walk_flipper"),

@@ -20,9 +20,10 @@ from mjx_biped.study.rows import FIXED_SEED, PUSH_START, ROWS, SEED_IMPULSE, Row
 
 JOINTS = ("ankle", "knee", "hip")
 NOT_REPRODUCING = (
-    "† The champion's score in its evaluation's batch differs from its re-simulation alone by more than the "
-    "tolerance (a motion so sensitive that the last bits of a batched step change it): the numbers shown are "
-    "the re-simulation's, which `mjx-biped replay` reproduces bit for bit."
+    "† In its evaluation the champion's score in the batch of two differs from its re-simulation alone by more "
+    "than the tolerance: a motion so sensitive that the last bits of a batched step change it (in its GA run, "
+    "under its training scenarios, it may have reproduced, with another outcome). The numbers shown are the "
+    "evaluation's re-simulation alone, which `mjx-biped replay` reproduces bit for bit."
 )
 BEGIN, END = "<!-- study table: begin (python experiments/study.py table) -->", "<!-- study table: end -->"
 
@@ -110,6 +111,8 @@ def stand_outcome(log_path: Path) -> dict:
     impulse, start = _impulses(log)
     seed = int(np.flatnonzero(np.isclose(impulse, SEED_IMPULSE) & np.isclose(start, PUSH_START))[0])
     duration = float(log.run["duration"])
+    # last_unsettled is float32 time, which drifts by ~1e-4 s over 5 s: "never settled" is within 10 steps of the end
+    end = duration - 10 * float(log.run["timestep"])
     unsettled = float(met["last_unsettled"][seed])
     return {
         "stands": bool(alive[0]),
@@ -117,7 +120,8 @@ def stand_outcome(log_path: Path) -> dict:
         "push_forward": _largest(impulse[1:], alive[1:], 1.0),
         "push_backward": _largest(impulse[1:], alive[1:], -1.0),
         "settling_s": max(unsettled - PUSH_START, 0.0) if alive[seed] else None,
-        "settled": bool(alive[seed] and unsettled < duration - 1e-6),
+        "settled": bool(alive[seed] and unsettled < end),
+        "push_max": float(np.abs(impulse).max()),
         "torque_peak": [float(gait[f"torque_peak_{j}"][seed]) for j in JOINTS],
         "torque_rms": [float(gait[f"torque_rms_{j}"][seed]) for j in JOINTS],
         "fitness": float(g.summary["fitness"]),
@@ -135,7 +139,6 @@ def walk_outcome(log_path: Path) -> dict:
     met, gait = g.summary["metrics"], g.summary["gait"]
     alive = np.asarray(met["alive"], bool)
     impulse, start = _impulses(log)
-    first_push = float(start[1:].min()) if alive.size > 1 else None
     fall = float(gait["time_to_fall"][0])
     return {
         "falls": not bool(alive[0]),
@@ -148,7 +151,8 @@ def walk_outcome(log_path: Path) -> dict:
         "torque_rms": [float(gait[f"torque_rms_{j}"][0]) for j in JOINTS],
         "pushes": int(alive.size - 1),
         "pushes_survived": int(alive[1:].sum()),
-        "walking_at_pushes": bool(alive[0] or (first_push is not None and fall > first_push)),
+        # a walker that falls unpushed falls pushed too: its pushes say nothing, and are not scored
+        "walking_at_pushes": bool(alive[0]),
         "fitness": float(g.summary["fitness"]),
         "reproduces": bool(g.summary["reproduces"]),
         "duration": float(log.run["duration"]),
@@ -186,14 +190,15 @@ def _outcome(row: Row, ev: dict) -> str:
     torques = f"torque a/k/h peak {peak}, RMS {rms} N m"
     if row.kind == "stand":
         if not ev["stands"]:
-            return "**falls** unpushed"
+            return f"**falls** unpushed at {ev['curve']['fall_time'][0]:.2f} s"
         settle = (f"settles in {ev['settling_s']:.2f} s" if ev["settled"] else "never settles") \
             if ev["stands_seed_push"] else "falls under 20 N s"  # fmt: skip
-        return (f"stands; survives up to **{ev['push_forward']:g} N s forward, {ev['push_backward']:g} N s back**; "
+        fwd, back = (f"{'>= ' if ev[k] >= ev['push_max'] else ''}{ev[k]:g}" for k in ("push_forward", "push_backward"))
+        return (f"stands; survives up to **{fwd} N s forward, {back} N s back**; "
                 f"20 N s: {settle}, {torques}")  # fmt: skip
     fall = f"falls at {ev['time_to_fall']:.2f} s" if ev["falls"] else f"no fall in {ev['duration']:g} s"
     pushed = (f"; survives {ev['pushes_survived']}/{ev['pushes']} pushes of 10 N s" if ev["walking_at_pushes"]
-              else "; falls before the pushes")  # fmt: skip
+              else "; pushes not scored (falls unpushed)")  # fmt: skip
     cot = f"CoT {ev['cost_of_transport']:.2f}, " if np.isfinite(ev["cost_of_transport"]) else ""
     steps = f"{ev['steps']} step{'' if ev['steps'] == 1 else 's'}"
     return (f"**{steps}**, {ev['distance']:.2f} m, {ev['speed']:.2f} m/s, {fall}{pushed}; "
@@ -224,7 +229,7 @@ def _run(row: Row, ms: list[Member], card: str) -> str:
     if m is None:
         return "not run yet"
     done = f"{m.generations_done}/{m.generations}" if m.generations_done < m.generations else f"{m.generations}"
-    return f"{m.population} x {done}, {card or m.device}, {m.wall_s / 60:.1f} min"
+    return f"{m.population} x {done}, {card or m.device}, sweep {m.wall_s / 60:.1f} min"
 
 
 def markdown(root: str | Path) -> str:
