@@ -29,7 +29,7 @@ HISTORY_COLUMNS = {"generation": "generation", "best": "fitness_best", "best_eve
                    "resim": "fitness_resim", "mean": "fitness_mean", "std": "fitness_std"}  # fmt: skip
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -119,7 +119,7 @@ def fitness(log: RunLog, out: str | os.PathLike) -> None:
 
 def fitness_plot(s: dict[str, np.ndarray], out: str | os.PathLike, title: str) -> None:
     """Draw series as `fitness_series` returns them (generation 0-based, as everywhere)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     g = s["generation"]
     ax.plot(g, s["best"], "-", color="C0", label="champion (GA)")
@@ -146,7 +146,7 @@ def joints(traj: dict[str, np.ndarray], out: str | os.PathLike, title: str = "")
     q = np.asarray(traj["qpos"], np.float64)
     angles = np.asarray(traj["state"], np.float64)[:, :6] if "state" in traj else q @ _SEED_FROM_QPOS.T
     torque = np.asarray(traj["torque"], np.float64)
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(9, 4.8), sharex=True)
     for j, joint in enumerate(("ankle", "knee", "hip")):
         for k, style in ((j, "-"), (j + 3, "--")):

@@ -4,47 +4,35 @@ each seed (`fitness_curves.png`), and each champion's survival of the evaluation
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 import numpy as np
 
+from mjx_biped.plot import history_series, pyplot
 from mjx_biped.study.rows import PUSH_START, ROWS
 from mjx_biped.study.table import members, outcomes
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def best_ever(history: Path) -> tuple[np.ndarray, np.ndarray, bool]:
     """A history.csv's generations and best-ever fitness; where no champion has reproduced yet (best_ever
     not finite), the best re-simulated so far instead, and False."""
-    with history.open(newline="") as f:
-        rows = list(csv.DictReader(f))
-    g = np.array([int(r["generation"]) for r in rows])
-    best = np.array([float(r["best_ever"]) for r in rows])
-    resim = np.maximum.accumulate(np.nan_to_num(np.array([float(r["fitness_resim"]) for r in rows]), nan=-np.inf))
-    ok = np.isfinite(best)
-    return g, np.where(ok, best, resim), bool(ok.all())
+    h = history_series(history)
+    resim = np.maximum.accumulate(np.nan_to_num(h["resim"], nan=-np.inf))
+    ok = np.isfinite(h["best_ever"])
+    return h["generation"], np.where(ok, h["best_ever"], resim), bool(ok.all())
 
 
 def fitness_curves(root: Path, out: Path) -> Path | None:
-    plt = _pyplot()
-    ga = [r for r in ROWS if r.ga and members(root, r)]
+    plt = pyplot()
+    ga = [(r, ms) for r in ROWS if r.ga and (ms := members(root, r))]
     if not ga:
         return None
     cols = 3
     fig, axes = plt.subplots(math.ceil(len(ga) / cols), cols, figsize=(4.2 * cols, 3.0 * math.ceil(len(ga) / cols)),
                              squeeze=False)  # fmt: skip
-    for ax, row in zip(axes.flat, ga, strict=False):
-        for m in members(root, row):
+    for ax, (row, ms) in zip(axes.flat, ga, strict=False):
+        for m in ms:
             g, f, reproduced = best_ever(m.path / "history.csv")
             label = f"seed {m.seed}" + ("" if reproduced else " (dashed: none reproduced yet)")
             ax.plot(g, f, lw=1.2, ls="-" if reproduced else "--", label=label)
@@ -62,7 +50,7 @@ def fitness_curves(root: Path, out: Path) -> Path | None:
 
 
 def push_survival(root: Path, out: Path) -> Path | None:
-    plt = _pyplot()
+    plt = pyplot()
     res = outcomes(root)
     stand = [r for r in ROWS if r.kind == "stand" and res[r.key]["eval"]]
     walk = [r for r in ROWS if r.kind == "walk" and res[r.key]["eval"]]

@@ -69,19 +69,22 @@ def members(root: Path, row: Row) -> list[Member]:
     return sorted(out, key=lambda m: m.seed)
 
 
+def _fixed(ms: list[Member]) -> Member | None:
+    return next((m for m in ms if m.seed == FIXED_SEED), None)
+
+
 def fixed_member(root: Path, row: Row) -> Member | None:
-    return next((m for m in members(root, row) if m.seed == FIXED_SEED), None)
+    return _fixed(members(root, row))
 
 
-def provenance(root: Path, row: Row) -> tuple[str, str]:
+def provenance(root: Path, row: Row, fixed: Member | None) -> tuple[str, str]:
     """The card that ran the row's sweep and the command, from its run.json (written by
-    experiments/study.py); else the member's device and the sweep file's plain command."""
+    experiments/study.py); else the fixed-seed member's device and the sweep file's plain command."""
     f = root / row.sweep / "run.json"
     if f.is_file():
         d = json.loads(f.read_text())
         return d["card"], d["command"]
-    m = fixed_member(root, row)
-    return (m.device if m else ""), f"mjx-biped sweep {sweep_file(row.sweep)}"
+    return (fixed.device if fixed else ""), f"mjx-biped sweep {sweep_file(row.sweep)}"
 
 
 def _impulses(log) -> tuple[np.ndarray, np.ndarray]:
@@ -170,7 +173,7 @@ def outcomes(root: str | Path) -> dict[str, dict]:
         if log.is_file():
             ev = stand_outcome(log) if row.kind == "stand" else walk_outcome(log)
         ms = members(root, row) if row.ga else []
-        card, command = provenance(root, row) if row.ga else ("", "")
+        card, command = provenance(root, row, _fixed(ms)) if row.ga else ("", "")
         out[row.key] = {"eval": ev, "members": ms, "card": card, "command": command}
     return out
 
@@ -225,7 +228,7 @@ def _spread(row: Row, ms: list[Member]) -> str:
 def _run(row: Row, ms: list[Member], card: str) -> str:
     if not row.ga:
         return "hand-made, evaluated once"
-    m = next((m for m in ms if m.seed == FIXED_SEED), None)
+    m = _fixed(ms)
     if m is None:
         return "not run yet"
     done = f"{m.generations_done}/{m.generations}" if m.generations_done < m.generations else f"{m.generations}"
