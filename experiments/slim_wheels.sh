@@ -10,7 +10,7 @@ set -euo pipefail
 SRC=$(cd "${SRC:-.whl}" && pwd)
 DST=${DST:-.whl_slim}
 rm -rf "$DST" && mkdir -p "$DST" && DST=$(cd "$DST" && pwd)
-for w in mujoco_mjx trimesh mcap lz4 zstandard typing_extensions; do
+for w in mujoco_mjx trimesh mcap lz4 zstandard typing_extensions jsonschema jsonschema_specifications referencing rpds_py; do
   ls "$SRC"/$w-*.whl > /dev/null 2>&1 || { echo "error: $SRC has no $w wheel (fetch it first)" >&2; exit 2; }
   cp "$SRC"/$w-*.whl "$DST"/
 done

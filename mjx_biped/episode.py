@@ -18,7 +18,7 @@ import jax.numpy as jnp
 from mujoco import mjx
 
 from mjx_biped import controllers as ctl
-from mjx_biped import feet, small_linalg
+from mjx_biped import feet, small_linalg  # noqa: F401  (small_linalg: installed on import)
 from mjx_biped.coords import apply_torques, foot_contacts, foot_forces, ground_force, seed_state
 from mjx_biped.disturbance import Push
 from mjx_biped.episode_types import EpisodeConfig, Metrics, Trajectory, initial_metrics
@@ -91,8 +91,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     )
     u, cstate = ctl.act(ctrl, c.cstate, x, t, touchdown)
     d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt), foot_forces(biped, d))
-    with small_linalg.unrolled():  # no cuSOLVER/cuBLAS calls on 7 x 7 matrices on a GPU (CPU unchanged)
-        d_new = mjx.step(biped.mx, d_in)
+    d_new = mjx.step(biped.mx, d_in)  # its 7 x 7 Cholesky unrolled (small_linalg): no library calls
     acting = jnp.where(jnp.isfinite(acting), acting, 0.0)  # NaN gains: the step diverges below
 
     finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))

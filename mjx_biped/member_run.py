@@ -16,7 +16,7 @@ from typing import Any
 import jax
 import numpy as np
 
-from mjx_biped import checkpoint, model
+from mjx_biped import checkpoint, model, provenance
 from mjx_biped import resume as resume_checks
 from mjx_biped.champion import GenerationSink
 from mjx_biped.experiment import Experiment
@@ -56,11 +56,13 @@ class MemberRun:
         progress: Progress | None = None,
         extra_metadata: dict | None = None,
         allow_code_change: bool = False,
+        allow_setting_change: bool = False,
     ) -> None:
         self.exp, self.sinks = exp, list(sinks)
         self.run_dir = run_dir = RunDir(out_dir)
         resume = run_dir.plan(resume, overwrite)
-        notes = resume_checks.preflight(run_dir, exp, allow_code_change) if resume else []  # before any compile
+        # before any compile
+        notes = resume_checks.preflight(run_dir, exp, allow_code_change, allow_setting_change) if resume else []
         run_dir.prepare(resume, overwrite)
         self.progress = progress or Progress(exp.generations, quiet=True)
         for note in notes:
@@ -76,7 +78,8 @@ class MemberRun:
             self.state, self.history, self.wall_before, self.resumed_from = resume_checks.load(run_dir, exp, self.state)
             done_note = " (already complete)" if self.resumed_from == exp.generations else ""
             self.progress.message(f"resuming {exp.name} at generation {self.resumed_from}{done_note}")
-        run_dir.write_text("config.toml", exp.toml())
+        self.bits = provenance.run_bits()  # what decides this run's bits; a resume refuses other ones
+        run_dir.write_config(exp.toml(), self.bits)
         self.extra_metadata = extra_metadata
         evaluated = engine.structure.children
         self.n_steps = evaluated * exp.scenarios.force.shape[0] * exp.objective.episode.n_steps(exp.biped.timestep)
@@ -167,14 +170,14 @@ class MemberRun:
             return {}
         if self.last_saved != self.done:
             meta = {"generation": self.done, "fingerprint": exp.fingerprint(), "wall_s": self.wall(),
-                    "name": exp.name, "code_sha256": self.code}  # fmt: skip
+                    "name": exp.name, "code_sha256": self.code, "bits": self.bits}  # fmt: skip
             state = jax.device_get(self.state)
             path = checkpoint.path_for(self.run_dir.checkpoints, self.done)
             checkpoint.save(path, state, self.history.arrays(), meta)
             checkpoint.prune(self.run_dir.checkpoints, exp.log.keep_checkpoints)
             self.last_saved = self.done
         return write_outputs(exp, self.run_dir, self.history, self.timing, status, self.done, self.wall(),
-                             self.resumed_from)  # fmt: skip
+                             self.resumed_from, self.bits)  # fmt: skip
 
     def interrupted(self) -> None:
         if self.save("interrupted"):
@@ -195,7 +198,7 @@ class MemberRun:
         exp = self.exp
         if not self.summary:  # resumed a run that was already complete
             self.summary = write_outputs(exp, self.run_dir, self.history, self.timing, "complete", self.done,
-                                         self.wall(), self.resumed_from)  # fmt: skip
+                                         self.wall(), self.resumed_from, self.bits)  # fmt: skip
         title = f"{exp.name}: {exp.objective.fitness.name}, {exp.encoder.name} genome"
         note = self.run_dir.write_plot(self.history, title)
         if note:

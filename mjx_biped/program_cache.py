@@ -86,7 +86,7 @@ def key(leaves: list, in_tree: Any, static: Any) -> str:
         mujoco.__version__,
         f"{dev.platform}:{dev.device_kind}:{jax.device_count()}",
         _trace_settings(),
-        f"small_linalg:{small_linalg.ENABLED}:{small_linalg.PLATFORMS}",
+        f"small_linalg:{small_linalg.ENABLED}:{small_linalg.MAX_N}",
         # object addresses (MJX wraps its static numpy arrays) differ per process; what they hold is
         # fixed by the model config, which `static` (the program key) carries
         re.sub(r" at 0x[0-9a-fA-F]+", "", str(in_tree)),

@@ -1,7 +1,7 @@
-"""What code and packages made a result: a digest of the simulation and fitness source, versions.
+"""What made a result: a digest of the simulation and fitness source, versions, and what decides its bits.
 
-Logs and checkpoints store both, so replay and resume can tell a changed program from a
-damaged file.
+Logs and checkpoints store them, so replay and resume can tell a changed program (or another
+machine setting) from a damaged file.
 """
 
 from __future__ import annotations
@@ -12,12 +12,22 @@ import importlib.metadata
 import platform
 from pathlib import Path
 
-_VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "mcap", "mjx-biped")
+from mjx_biped import cpu_codegen
+
+_VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "scipy", "mcap", "mjx-biped")
 
 # the modules a champion's episodes and fitness are computed by: their source, hashed,
 # tells replay whether a mismatch may come from changed code rather than a damaged log
 SIM_MODULES = ("mjx_biped.model", "mjx_biped.coords", "mjx_biped.controllers", "mjx_biped.disturbance",
                "mjx_biped.feet", "mjx_biped.episode", "mjx_biped.evaluate", "fitness.base")  # fmt: skip
+
+# what decides the bits of a program's results, besides the code and the inputs: the packages that
+# compile and simulate, XLA:CPU's code generation (`cpu_codegen`), and the device it runs on
+BITS_PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx")
+CPU_KEYS = ("cpu_machine", "cpu_isa", "cpu_ynn_fusions", "cpu_onednn_isa", "cpu_pin_effective")
+DEVICE_KEYS = ("platform", "device_kind")
+BITS_KEYS = (*DEVICE_KEYS, *CPU_KEYS, *BITS_PACKAGES)
+BITS_PREFIX = "bits."  # their keys in an MCAP log's metadata
 
 
 def code_digest(fitness_module: str) -> str:
@@ -38,3 +48,59 @@ def package_versions() -> dict[str, str]:
         except importlib.metadata.PackageNotFoundError:
             out[name] = "not installed"
     return out
+
+
+def bits(device=None) -> dict[str, str]:
+    """`BITS_KEYS` for programs run on `device` (default JAX's first) in this process: its platform
+    and kind, XLA:CPU's setting (which also decides the CPU re-simulations of a GPU run), versions."""
+    import jax  # here, not at import: `cpu_codegen.pin` must run before JAX starts
+
+    d = device if device is not None else jax.devices()[0]
+    cpu = cpu_codegen.setting()
+    versions = package_versions()
+    out = {"platform": d.platform, "device_kind": d.device_kind, "cpu_machine": cpu["machine"],
+           "cpu_isa": cpu["cpu_isa"], "cpu_ynn_fusions": cpu["ynn_fusions"], "cpu_onednn_isa": cpu["onednn_isa"],
+           "cpu_pin_effective": cpu["effective"]}  # fmt: skip
+    return {**out, **{k: versions[k] for k in BITS_PACKAGES}}
+
+
+def differences(recorded: dict, now: dict, keys: tuple[str, ...] = BITS_KEYS) -> list[str]:
+    """`key: recorded -> now` for each of `keys` that differs (`unrecorded` where `recorded` lacks it)."""
+    return [f"{k}: {recorded.get(k, 'unrecorded')} -> {now.get(k, 'unrecorded')}" for k in keys
+            if str(recorded.get(k, "unrecorded")) != str(now.get(k, "unrecorded"))]  # fmt: skip
+
+
+def recorded_bits(metadata: dict) -> dict[str, str]:
+    """The `bits()` an MCAP log's metadata records ({} for a log written before them)."""
+    return {k[len(BITS_PREFIX) :]: v for k, v in metadata.items() if k.startswith(BITS_PREFIX)}
+
+
+def run_bits(ga_device=None) -> dict[str, dict[str, str]]:
+    """What decides a run's bits: `ga`, the GA's device (default JAX's first), and `resim`, the CPU
+    that re-simulates its champions alone (history's *_resim columns, the log, champion.json)."""
+    import jax
+
+    return {"ga": bits(ga_device), "resim": bits(jax.devices("cpu")[0])}
+
+
+def run_differences(recorded: dict, now: dict) -> list[str]:
+    """`run_bits` that differ, as `ga.key: recorded -> now` (`unrecorded` for what a run written
+    before them lacks)."""
+    return [f"{part}.{d}" for part in ("ga", "resim") for d in differences(recorded.get(part) or {}, now[part])]
+
+
+CONFIG_HEADER = "# what decided this run's bits (mjx-biped --resume and replay compare them; not read as config):"
+
+
+def config_header(run: dict[str, dict[str, str]]) -> str:
+    """The comment block a run's config.toml starts with: `run_bits`, one `# part.key = "value"` a line."""
+    lines = [CONFIG_HEADER] + [f'#   {part}.{k} = "{v}"' for part, b in run.items() for k, v in b.items()]
+    return "\n".join(lines) + "\n\n"
+
+
+def strip_config_header(text: str) -> str:
+    """A config.toml's text without its `config_header` (unchanged if it has none)."""
+    if not text.startswith(CONFIG_HEADER):
+        return text
+    head, sep, rest = text.partition("\n\n")
+    return rest if sep else ""

@@ -28,8 +28,8 @@ from mjx_biped.errors import BipedError, LogError
 from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.log.spec_io import controller_from_dict, number
-from mjx_biped.provenance import code_digest, package_versions
-from mjx_biped.replay_native import compare
+from mjx_biped.provenance import bits, code_digest, differences, package_versions, recorded_bits
+from mjx_biped.replay_native import NATIVE_TOLERANCE, compare
 from mjx_biped.reproduce import ABS_TOL, REL_TOL, reproduces, tolerance
 
 BACKENDS = ("mjx", "native")
@@ -46,7 +46,8 @@ class Check:
 class ReplayResult:
     generation: int
     backend: str  # mjx | native
-    exact: bool  # checked bit for bit (else within NATIVE_TOLERANCE)
+    exact: bool  # checked bit for bit (else within NATIVE_TOLERANCE, and on MJX the same outcomes)
+    why: list[str]  # why not bit for bit: the bit-deciding settings that differ from the log's
     logged: dict  # the generation's /summary
     fitness: float | None  # replayed (None on native: the metrics are MJX's)
     terms: dict[str, float]
@@ -103,7 +104,8 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
         device = jax.devices(platform)[0]
     except RuntimeError:
         device = jax.devices("cpu")[0]
-    exact = device.platform == platform and device.device_kind == s["device"]
+    why = setting_differences(log, device)
+    exact = device.platform == platform and device.device_kind == s["device"] and not why
     with jax.default_device(device):
         out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, s["record_every"])
         fit, terms, m, traj = jax.device_get(out)
@@ -129,10 +131,44 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
         bad = [f"s{e}.{k}" for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)) for k in TRAJECTORY_FIELDS
                if not _same(a[k], b[k])]  # fmt: skip
         checks.append(Check("trajectory", not bad, f"differ: {bad[:6]}" if bad else "bit-identical"))
-    else:
+    else:  # another setting rounds otherwise: the same outcomes, and close numbers
+        checks.append(_fitness_close(float(fit), logged_fit))
+        checks.append(_outcomes(s["metrics"], np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps)))
         checks += _close(trajs, logged_traj, np.asarray(m.alive), np.asarray(m.fall_time), log, g)
     scen = _scenarios(np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps), np.asarray(m.touchdowns), gait)
-    return exact, float(fit), {k: float(v) for k, v in terms.items()}, scen, trajs, checks
+    return exact, why, float(fit), {k: float(v) for k, v in terms.items()}, scen, trajs, checks
+
+
+def setting_differences(log: RunLog, device) -> list[str]:
+    """The bit-deciding settings (`provenance.bits`) under which replaying on `device` differs from
+    what wrote the log; a log written before they were recorded differs in all."""
+    logged = recorded_bits(log.metadata)
+    if not logged:
+        return ["the log records no bit-deciding setting (written before mjx-biped recorded them)"]
+    return differences(logged, bits(device))
+
+
+def _fitness_close(replayed: float, logged: float) -> Check:
+    ok = reproduces(logged, replayed)
+    return Check("fitness", ok, f"replayed {replayed!r}, logged {logged!r} (tolerance {tolerance(logged):.3g}: "
+                 f"max({REL_TOL:g} |logged|, {ABS_TOL:g}))")  # fmt: skip
+
+
+def _outcomes(logged_m: dict, alive: np.ndarray, fall_time: np.ndarray, steps: np.ndarray) -> Check:
+    """Every scenario's outcome as logged: stood or fell (within NATIVE_TOLERANCE's fall time), steps."""
+    la = np.array([bool(v) for v in logged_m["alive"]])
+    lf = np.array([number(v, "summary.metrics.fall_time") for v in logged_m["fall_time"]])
+    ls = np.asarray(_numbers(logged_m["steps"]), np.int64) if "steps" in logged_m else steps
+    bad = [f"s{e}: {_outcome(la[e], lf[e], ls[e])} logged, {_outcome(alive[e], fall_time[e], steps[e])} replayed"
+           for e in range(len(la))
+           if la[e] != alive[e] or ls[e] != steps[e]
+           or (not la[e] and abs(lf[e] - fall_time[e]) > NATIVE_TOLERANCE["fall_time"])]  # fmt: skip
+    detail = f"{len(la)} scenario(s): stood or fell (fall time within {NATIVE_TOLERANCE['fall_time']} s), steps"
+    return Check("outcomes", not bad, f"differ: {'; '.join(bad[:4])}" if bad else f"the same in {detail}")
+
+
+def _outcome(alive, fall_time, steps) -> str:
+    return f"{'stands' if alive else f'falls at {float(fall_time):.3f} s'}, {int(steps)} steps"
 
 
 def _gait_check(gait: dict[str, list[float]], logged) -> Check:
@@ -182,7 +218,7 @@ def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
         trajs.append({"time": r.time, "qpos": r.qpos[e], "qvel": r.qvel[e], "torque": r.torque[e],
                       "contacts": r.contacts[e], "alive": alive})  # fmt: skip
     checks = _close(trajs, logged_traj, r.alive, r.fall_time, log, g)
-    return False, None, {}, _scenarios(r.alive, r.fall_time), trajs, checks
+    return False, ["native MuJoCo (float64)"], None, {}, _scenarios(r.alive, r.fall_time), trajs, checks
 
 
 def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing: bool = False) -> Check:
@@ -224,9 +260,11 @@ def replay(
         raise LogError(f"{log.path}: generation {g} logs {len(logged_traj)} scenarios, the spec has "
                        f"{int(spec.scenarios.force.shape[0])}")  # fmt: skip
     run = _mjx if backend == "mjx" else _native
-    exact, fit, terms, scen, trajs, checks = run(log, spec, biped if backend == "mjx" else nm, ctrl, g, logged_traj)
+    exact, why, fit, terms, scen, trajs, checks = run(
+        log, spec, biped if backend == "mjx" else nm, ctrl, g, logged_traj
+    )
     checks.append(ga_check(log, g, fit, allow_not_reproducing))
-    return ReplayResult(g, backend, exact, gen.summary, fit, terms, scen, trajs, checks)
+    return ReplayResult(g, backend, exact, why, gen.summary, fit, terms, scen, trajs, checks)
 
 
 def version_notes(log: RunLog) -> list[str]:
@@ -287,6 +325,12 @@ def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
         if "gait" in sc:
             lines.append(gait_line(sc["gait"]))
     kind = "bit-identical" if r.exact else "within tolerance"
+    if r.exact:
+        b = recorded_bits(log.metadata)
+        lines.append(f"  compared bit for bit: replayed under the log's own setting ({b['platform']}, XLA:CPU "
+                     f"{b['cpu_machine']} {b['cpu_isa']}, jax {b['jax']}, mujoco {b['mujoco']})")  # fmt: skip
+    else:
+        lines.append(f"  compared within tolerance, not bit for bit: {'; '.join(r.why)}")
     for c in r.checks:
         how = "mjx_biped.reproduce" if c.name == "GA score" else kind
         lines.append(f"  check {c.name} ({how}): {'ok' if c.ok else 'FAILED'}: {c.detail}")

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mjx_biped import checkpoint
+from mjx_biped import checkpoint, provenance
 from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.experiment import Experiment
 from mjx_biped.ga.state import GAState
@@ -30,9 +30,11 @@ def latest(run_dir: RunDir) -> Path:
     return checkpoint.path_for(run_dir.checkpoints, checkpoint.generations(run_dir.checkpoints)[-1])
 
 
-def preflight(run_dir: RunDir, exp: Experiment, allow_code_change: bool = False) -> list[str]:
+def preflight(
+    run_dir: RunDir, exp: Experiment, allow_code_change: bool = False, allow_setting_change: bool = False
+) -> list[str]:
     """Refuse (ConfigError, one line) a checkpoint the experiment cannot continue; returns notes
-    (code changes the user allowed). Reads only the checkpoint: nothing is compiled."""
+    (code or setting changes the user allowed). Reads only the checkpoint: nothing is compiled."""
     path = latest(run_dir)
     meta, shape = checkpoint.peek(path)
     if len(shape) != 2:
@@ -55,9 +57,10 @@ def preflight(run_dir: RunDir, exp: Experiment, allow_code_change: bool = False)
     last = meta.get("generation")
     if isinstance(last, int) and last > exp.generations:
         raise ConfigError(f"--resume: the run is at generation {last}, past run.generations ({exp.generations})")
+    notes = _setting_notes(path, meta, allow_setting_change)
     written, now = meta.get("code_sha256"), digest(exp)
     if written == now:
-        return []
+        return notes
     what = (
         f"the checkpoint {path} predates code digests: whether the simulation or fitness code changed is unknown"
         if written is None
@@ -65,7 +68,22 @@ def preflight(run_dir: RunDir, exp: Experiment, allow_code_change: bool = False)
     )
     if not allow_code_change:
         raise ConfigError(f"--resume: {what}; pass --allow-code-change to continue it anyway, or --overwrite")
-    return [f"--allow-code-change: {what}; continuing with the code of now"]
+    return [*notes, f"--allow-code-change: {what}; continuing with the code of now"]
+
+
+def _setting_notes(path: Path, meta: dict, allowed: bool) -> list[str]:
+    """Refuse a checkpoint made under another bit-deciding setting (`provenance.run_bits`: device,
+    XLA:CPU's code generation, versions) unless allowed; the note when allowed."""
+    diff = provenance.run_differences(meta.get("bits") or {}, provenance.run_bits())
+    if not diff:
+        return []
+    what = f"the checkpoint {path} was made under another setting ({'; '.join(diff[:4])}" + (
+        f"; {len(diff) - 4} more)" if len(diff) > 4 else ")"
+    )
+    if not allowed:
+        raise ConfigError(f"--resume: {what}: the run would mix two programs' bits; pass --allow-setting-change "
+                          "to continue it anyway, or --overwrite")  # fmt: skip
+    return [f"--allow-setting-change: {what}; continuing under this one (the run mixes both)"]
 
 
 def load(run_dir: RunDir, exp: Experiment, template: GAState) -> tuple[GAState, History, float, int]:

@@ -192,9 +192,10 @@ def run_evolution(
     progress: Progress | None = None,
     metadata: dict | None = None,
     allow_code_change: bool = False,
+    allow_setting_change: bool = False,
 ) -> RunResult:
     """Run (or resume) the experiment's GA, writing its run directory under `out_dir`. `resume` on a
     directory without a checkpoint (a run stopped before its first generation) starts afresh."""
     run = MemberRun(exp, out_dir, lambda: engine_for(exp), lambda: context_for(exp), sinks, resume, overwrite, progress,
-                    metadata, allow_code_change)  # fmt: skip
+                    metadata, allow_code_change, allow_setting_change)  # fmt: skip
     return run_group([run], batched=False)[0]

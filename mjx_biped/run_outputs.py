@@ -94,9 +94,18 @@ def records(
 
 
 def write_outputs(
-    exp: Experiment, run_dir: RunDir, history: History, timing: dict, status: str, done: int, wall_s: float, resumed
+    exp: Experiment,
+    run_dir: RunDir,
+    history: History,
+    timing: dict,
+    status: str,
+    done: int,
+    wall_s: float,
+    resumed,
+    bits: dict,
 ) -> dict:
-    """history.csv, champion.json, summary.json for the generations so far; returns the summary."""
+    """history.csv, champion.json, summary.json for the generations so far (`bits`: what decided them,
+    `provenance.run_bits`); returns the summary."""
     run_dir.write_history(history)
     champ = champion_doc(exp, history)
     run_dir.write_json("champion.json", champ)
@@ -129,6 +138,7 @@ def write_outputs(
         "device": str(jax.devices()[0]),
         "versions": {"mjx_biped": mjx_biped.__version__, "jax": jax.__version__, "mujoco": mujoco.__version__},
         "fingerprint": exp.fingerprint(),
+        "bits": bits,
     }
     run_dir.write_json("summary.json", summary)
     return summary

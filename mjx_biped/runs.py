@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from mjx_biped import checkpoint
+from mjx_biped import checkpoint, provenance
 from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.history import History
 from mjx_biped.log.layout import LOG_NAME
@@ -137,20 +137,34 @@ class RunDir:
         return summary.get("status") if isinstance(summary, dict) else None
 
     def finished(self, config_toml: str, code_sha256: str) -> bool:
-        """Whether the directory holds a complete run of exactly this resolved config and code (the
-        latest checkpoint, written at the end, holds the code digest)."""
-        try:
-            same_config = (self.path / "config.toml").read_text() == config_toml
-        except OSError:
+        """Whether the directory holds a complete run of exactly this resolved config, code and
+        bit-deciding setting (the latest checkpoint, written at the end, holds the code digest and
+        `provenance.run_bits`)."""
+        if self.config_text() != config_toml or self.status() != "complete":
             return False
+        meta = self.latest_meta()
+        if meta is None or meta.get("code_sha256") != code_sha256:
+            return False
+        return not provenance.run_differences(meta.get("bits") or {}, provenance.run_bits())
+
+    def latest_meta(self) -> dict | None:
+        """The latest checkpoint's meta; None without a readable one."""
         gens = checkpoint.generations(self.checkpoints)
-        if not (same_config and self.status() == "complete" and gens):
-            return False
         try:
-            meta = checkpoint.peek(checkpoint.path_for(self.checkpoints, gens[-1]))[0]
+            return checkpoint.peek(checkpoint.path_for(self.checkpoints, gens[-1]))[0] if gens else None
         except LogError:
-            return False
-        return meta.get("code_sha256") == code_sha256
+            return None
+
+    def write_config(self, config_toml: str, bits: dict[str, dict[str, str]]) -> None:
+        """config.toml: the resolved experiment after a comment block of what decides its bits."""
+        self.write_text("config.toml", provenance.config_header(bits) + config_toml)
+
+    def config_text(self) -> str | None:
+        """config.toml's experiment (its bits header left out); None where unreadable."""
+        try:
+            return provenance.strip_config_header((self.path / "config.toml").read_text())
+        except OSError:
+            return None
 
     def write_text(self, name: str, text: str) -> None:
         write_atomic(self.path / name, text.encode())

@@ -4,12 +4,10 @@ A one-axis mesh over the local devices (or the global ones under `jax.distribute
 members split along the member axis: each device advances whole members, no communication
 inside a generation. A single run's population splits along the genome axis: the episodes
 of each device's genomes run there; ranking and breeding gather the fitness (small). jit
-carries the input shardings into the compiled program. Split by member, results are
-bit-identical to one device's. Split by genome, each device evaluates N/devices genomes, and
-XLA's code for a smaller batch rounds differently (8 genomes as 4 batches of 2 differ in the
-last bits on one device too): the GA's fitnesses and pool statistics agree to float32 rounding
-(tests/sharded_sweep_check.py: <= 2.5e-6 relative), the genomes bred are the same as long as no
-ranking turns on such a difference.
+carries the input shardings into the compiled program. Either way the results are bit-identical
+to one device's (tests/sharded_sweep_check.py): a genome's episodes are its own whatever the
+batch (no library kernel in them: `small_linalg`, `cpu_codegen`), and the pool's statistics are
+summed in one fixed order (`ga.stats.tree_sum`).
 """
 
 from __future__ import annotations

@@ -1,34 +1,28 @@
 """Cholesky factor and solve of MJX's tiny (nv x nv = 7 x 7) matrices written out element by element.
 
-On a GPU, `jax.scipy.linalg.cho_factor` / `cho_solve` become cuSOLVER `potrf` and cuBLAS
-triangular-solve calls: library launches on 7 x 7 matrices that cannot fuse with the
-elementwise work around them and split the step's kernels (and CUDA graphs) in pieces.
-Unrolled, the same arithmetic is a few hundred scalar ops per episode that XLA fuses.
+Through the library, `jax.scipy.linalg.cho_factor` / `cho_solve` become LAPACK `spotrf` / `strsm`
+calls on a CPU, whose OpenBLAS kernels are picked at run time from the CPU found (measured: an
+Intel with AVX-512 and an AVX2 one part in the last bits, and so every episode after them), and
+cuSOLVER / cuBLAS calls on a GPU, library launches on 7 x 7 matrices that cannot fuse with the
+elementwise work around them. Unrolled, the same arithmetic is a few hundred scalar XLA ops that
+fuse, and whose bits XLA's code generation alone decides (`cpu_codegen`).
 
-`unrolled()` is a context manager for *tracing* (the episode step wraps `mjx.step` in it):
-inside it, in this thread only, the two `jax.scipy.linalg` functions MJX calls pick the
-unrolled form on `PLATFORMS` (CUDA, ROCm) at lowering time (`lax.platform_dependent`) and
-the library form on every other platform, so CPU programs are unchanged bit for bit.
-Outside it, or in other threads, nothing changes. `ENABLED = False` (or `PLATFORMS`, e.g.
-("cpu",) in tests) changes what the next trace does; clear JAX's caches to re-trace.
+Installed at import in place of the two `jax.scipy.linalg` functions MJX calls: every trace of
+a 2-D, upper, matrix of at most `MAX_N` rows takes the unrolled form on every platform (the
+library for anything else). `ENABLED = False` changes what the next trace does (clear JAX's
+caches to re-trace): the library form, for comparisons.
 """
 
 from __future__ import annotations
 
-import contextlib
-import threading
-from collections.abc import Iterator
-
-import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
-__all__ = ["ENABLED", "PLATFORMS", "cho_solve_upper", "cholesky_upper", "unrolled"]
+__all__ = ["ENABLED", "MAX_N", "cho_solve_upper", "cholesky_upper"]
 
 _LIBRARY = (jsl.cho_factor, jsl.cho_solve)
-_local = threading.local()
 ENABLED = True
-PLATFORMS: tuple[str, ...] = ("cuda", "rocm")
+MAX_N = 16  # unrolled ops grow as n^3: MJX's biped has nv = 7
 
 
 def cholesky_upper(a: jnp.ndarray) -> jnp.ndarray:
@@ -58,41 +52,22 @@ def cho_solve_upper(u: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
     return jnp.stack(x)
 
 
-def _platforms() -> tuple[str, ...]:
-    return PLATFORMS if ENABLED and getattr(_local, "on", False) else ()
+def _small(m: jnp.ndarray) -> bool:
+    return ENABLED and m.ndim == 2 and m.shape[-1] <= MAX_N
 
 
 def _cho_factor(a, lower=False, overwrite_a=False, check_finite=True):
-    factor = _LIBRARY[0]
-    platforms = _platforms()
-    if not platforms or a.ndim != 2 or lower:
-        return factor(a, lower=lower, overwrite_a=overwrite_a, check_finite=check_finite)
-    library = lambda m: factor(m, lower=False)[0]  # noqa: E731
-    picks = {p: cholesky_upper for p in platforms}
-    return jax.lax.platform_dependent(a, default=library, **picks), False
+    if lower or not _small(a):
+        return _LIBRARY[0](a, lower=lower, overwrite_a=overwrite_a, check_finite=check_finite)
+    return cholesky_upper(a), False
 
 
 def _cho_solve(c_and_lower, b, overwrite_b=False, check_finite=True):
-    solve = _LIBRARY[1]
     c, lower = c_and_lower
-    platforms = _platforms()
-    if not platforms or c.ndim != 2 or lower or b.ndim > 2:
-        return solve(c_and_lower, b, overwrite_b=overwrite_b, check_finite=check_finite)
-    library = lambda u, v: solve((u, False), v)  # noqa: E731
-    picks = {p: cho_solve_upper for p in platforms}
-    return jax.lax.platform_dependent(c, b, default=library, **picks)
+    if lower or not _small(c) or b.ndim > 2:
+        return _LIBRARY[1](c_and_lower, b, overwrite_b=overwrite_b, check_finite=check_finite)
+    return cho_solve_upper(c, b)
 
 
-# installed once: they defer to the library unless a trace in this thread asked otherwise
+# installed once, for every trace in the process
 jsl.cho_factor, jsl.cho_solve = _cho_factor, _cho_solve
-
-
-@contextlib.contextmanager
-def unrolled() -> Iterator[None]:
-    """While tracing inside, MJX's Cholesky calls lower unrolled on `PLATFORMS` (the library elsewhere)."""
-    before = getattr(_local, "on", False)
-    _local.on = True
-    try:
-        yield
-    finally:
-        _local.on = before

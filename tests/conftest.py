@@ -5,6 +5,7 @@ import os
 import jax
 import pytest
 
+import mjx_biped  # noqa: F401  before any JAX backend starts: it pins XLA:CPU's code generation (cpu_codegen)
 from mjx_biped import model, run_loop
 
 # No persistent compilation or program cache in tests (`mjx_biped.compile_cache`): every CLI call in

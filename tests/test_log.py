@@ -25,7 +25,7 @@ from mcap.writer import Writer
 
 from fitness.base import get as get_fitness
 from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, evaluate, gait, model, replay
+from mjx_biped import disturbance, evaluate, gait, model, provenance, replay
 from mjx_biped.champion import ChampionRecord, RunSpec
 from mjx_biped.cli.main import main
 from mjx_biped.episode import EpisodeConfig
@@ -171,6 +171,9 @@ def test_log_holds_the_run_and_every_generation():
         assert meta.get(key), key
     assert meta["seed"] == "7" and meta["git_commit"] == "0123abc" and meta["backend"] == "cpu"
     assert meta["code_sha256"] == code_digest("fitness.standing")
+    # what decides the re-simulations' bits: the CPU device, XLA:CPU's setting, the packages
+    assert provenance.recorded_bits(meta) == provenance.bits(jax.devices("cpu")[0])
+    assert set(provenance.recorded_bits(meta)) == set(provenance.BITS_KEYS)
     g1 = log.get(1)
     terms = set(spec.objective.fitness.default_weights)
     assert g1.champion["gene_names"] == list(GENE_NAMES) and set(g1.champion["terms"]) == terms == {

@@ -286,10 +286,11 @@ def test_a_format_1_log_still_reads_and_replays():
     got, want = replay.champion_controller(log, 1), ctl.pd([1200.0, 900.0, 700.0], [110.0, 90.0, 70.0])
     for k in ("K", "target", "bias", "duration", "ramp"):
         assert np.array_equal(np.asarray(getattr(got, k)), np.asarray(getattr(want, k))), k
-    # bit for bit while the simulation code is the one that wrote it (its code_sha256); replay notes a change
+    # it records no bit-deciding setting (written before them, unpinned): replayed within tolerance, with
+    # the same outcomes, and replay says why
     r = replay.replay(log, 1)
-    changed = any("code changed" in n for n in replay.version_notes(log))
-    assert r.exact and (r.ok or changed), [c for c in r.checks if not c.ok]
+    assert not r.exact and r.ok, [c for c in r.checks if not c.ok]
+    assert r.why == ["the log records no bit-deciding setting (written before mjx-biped recorded them)"]
 
 
 def test_a_format_1_log_is_not_resumed(tmp_path):

@@ -2,12 +2,13 @@
 
 import dataclasses
 
+import jax
 import numpy as np
 import pytest
 from test_log import GAINS, shared_log, write_log
 
 from mjx_biped import controllers as ctl
-from mjx_biped import replay, replay_native
+from mjx_biped import provenance, replay, replay_native
 from mjx_biped.cli.main import main
 from mjx_biped.errors import LogError
 from mjx_biped.log import ChampionLogger, layout, read_log, spec_io
@@ -25,6 +26,53 @@ def test_mjx_replay_is_bit_identical(log):
         assert [c.name for c in r.checks] == ["fitness", "terms", "metrics", "gait", "trajectory", "GA score"]
         assert r.fitness == log.get(r.generation).summary["fitness"]
     assert r.generation == 0 and replay.replay(log).generation == 2  # default: the last complete one
+
+
+def test_a_log_records_what_decides_its_bits(log):
+    """The re-simulations' device, XLA:CPU's setting and versions, as `provenance.bits` gives them here."""
+    assert provenance.recorded_bits(log.metadata) == provenance.bits(jax.devices("cpu")[0])
+    assert replay.setting_differences(log, jax.devices("cpu")[0]) == []
+
+
+def _other_setting(log, **changed):
+    meta = {**log.metadata, **{provenance.BITS_PREFIX + k: v for k, v in changed.items()}}
+    return dataclasses.replace(log, metadata=meta)
+
+
+def test_under_another_setting_replay_compares_within_tolerance_and_says_why(log, capsys):
+    other = _other_setting(log, cpu_isa="AVX512", jax="0.10.1")
+    r = replay.replay(other, 1)
+    assert not r.exact and r.ok, [c for c in r.checks if not c.ok]
+    now = provenance.bits(jax.devices("cpu")[0])
+    assert r.why == [f"cpu_isa: AVX512 -> {now['cpu_isa']}", f"jax: 0.10.1 -> {now['jax']}"]
+    assert [c.name for c in r.checks][:2] == ["fitness", "outcomes"]
+    lines = replay.summary_lines(other, r)
+    assert any(ln.startswith("  compared within tolerance, not bit for bit: cpu_isa: AVX512 -> ") for ln in lines)
+    same = replay.summary_lines(log, replay.replay(log, 1))
+    assert any(ln.startswith("  compared bit for bit: replayed under the log's own setting (cpu") for ln in same)
+    # a log written before the setting was recorded: within tolerance, with that reason
+    bare = dataclasses.replace(log, metadata={k: v for k, v in log.metadata.items() if not k.startswith("bits.")})
+    r = replay.replay(bare, 1)
+    assert not r.exact and r.ok and "records no bit-deciding setting" in r.why[0]
+
+
+def test_under_another_setting_a_different_outcome_still_fails(log):
+    """Within tolerance is not 'anything goes': a scenario that stood in the log must stand, and take
+    the same steps."""
+    g = log.get(1)
+    metrics = {**g.summary["metrics"], "steps": [int(v) + 1 for v in g.summary["metrics"]["steps"]]}
+    tampered = dataclasses.replace(g, summary={**g.summary, "metrics": metrics})
+    other = _other_setting(dataclasses.replace(log, generations={**log.generations, 1: tampered}), cpu_isa="AVX512")
+    r = replay.replay(other, 1)
+    assert [c.name for c in r.checks if not c.ok] == [
+        "outcomes"
+    ] and "s0: stands, 1 steps logged, stands, 0 steps replayed" in (r.checks[1].detail)
+    metrics = {**g.summary["metrics"], "alive": [False] + list(g.summary["metrics"]["alive"][1:]),
+               "fall_time": [0.05] + list(g.summary["metrics"]["fall_time"][1:])}  # fmt: skip
+    tampered = dataclasses.replace(g, summary={**g.summary, "metrics": metrics})
+    other = _other_setting(dataclasses.replace(log, generations={**log.generations, 1: tampered}), cpu_isa="AVX512")
+    failed = [c for c in replay.replay(other, 1).checks if not c.ok]
+    assert "outcomes" in [c.name for c in failed] and "s0: falls at 0.050 s, 0 steps logged, stands" in failed[0].detail
 
 
 def test_replay_check_fails_when_the_log_disagrees(log):

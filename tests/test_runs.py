@@ -3,16 +3,18 @@ and resume checks (population, code digest) before anything compiles."""
 
 from __future__ import annotations
 
+import json
 import shutil
 
 import jax
 import pytest
 from test_evolve import TINY
 
-from mjx_biped import checkpoint, experiment, run_loop
+from mjx_biped import checkpoint, experiment, provenance, run_loop
 from mjx_biped import resume as resume_checks
 from mjx_biped.cli.main import main
 from mjx_biped.ga.engine import Engine
+from mjx_biped.runs import RunDir
 
 
 @pytest.fixture(scope="module")
@@ -122,6 +124,47 @@ def test_resume_refuses_changed_or_unknown_code_unless_allowed(finished, tiny_fi
     assert "predates code digests: whether the simulation or fitness code changed is unknown" in capsys.readouterr().err
     assert main(["evolve", str(tiny_file), "--out", str(out), "--no-mcap", "--resume", "--allow-code-change"]) == 0
     assert "--allow-code-change: the checkpoint" in capsys.readouterr().out
+
+
+def test_a_run_records_what_decides_its_bits(finished, tiny_file):
+    """summary.json, the checkpoint and config.toml's header hold `provenance.run_bits`; config.toml is
+    still the experiment (its header is comments)."""
+    bits = provenance.run_bits()
+    assert json.loads((finished / "summary.json").read_text())["bits"] == bits
+    last = checkpoint.path_for(finished / "checkpoints", checkpoint.generations(finished / "checkpoints")[-1])
+    assert checkpoint.peek(last)[0]["bits"] == bits
+    text = (finished / "config.toml").read_text()
+    assert text.startswith(provenance.CONFIG_HEADER + "\n")
+    assert f'#   resim.cpu_isa = "{bits["resim"]["cpu_isa"]}"' in text and f'#   ga.jax = "{bits["ga"]["jax"]}"' in text
+    assert experiment.load(finished / "config.toml").fingerprint() == experiment.load(tiny_file).fingerprint()
+    assert RunDir(finished).config_text() == experiment.load(tiny_file).toml()
+
+
+def _another_setting(monkeypatch, **changed):
+    other = provenance.run_bits()
+    other = {"ga": {**other["ga"], **changed}, "resim": other["resim"]}
+    monkeypatch.setattr(provenance, "run_bits", lambda ga_device=None: other)
+
+
+def test_resume_refuses_another_setting_unless_allowed(finished, tiny_file, tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    checkpoint.path_for(out / "checkpoints", 4).unlink()  # back at generation 2: unfinished
+    before = files(out)
+    isa = provenance.run_bits()["ga"]["cpu_isa"]
+    with monkeypatch.context() as m:
+        _another_setting(m, cpu_isa="AVX512", device_kind="NVIDIA H100 80GB HBM3")
+        assert evolve(tiny_file, out, "--resume") == 2
+        err = capsys.readouterr().err
+        assert f"was made under another setting (ga.device_kind: cpu -> NVIDIA H100 80GB HBM3; ga.cpu_isa: {isa} -> " \
+            "AVX512)" in err and "pass --allow-setting-change to continue it anyway" in err  # fmt: skip
+        assert files(out) == before
+        assert (
+            main(["evolve", str(tiny_file), "--out", str(out), "--no-mcap", "--resume", "--allow-setting-change"]) == 0
+        )
+        assert "--allow-setting-change: the checkpoint" in capsys.readouterr().out
+    # a finished run of another setting is not taken for this one
+    assert not RunDir(out).finished(experiment.load(tiny_file).toml(), resume_checks.digest(experiment.load(tiny_file)))
 
 
 def test_a_population_change_on_resume_is_a_config_error_before_any_compile(finished, tiny_file, tmp_path, capsys,

@@ -1,6 +1,4 @@
-"""The unrolled 7 x 7 Cholesky MJX uses on GPUs: the same function as the library, inert elsewhere."""
-
-import threading
+"""The unrolled 7 x 7 Cholesky every MJX trace uses: the same function as the library, and no library call left."""
 
 import jax
 import jax.numpy as jnp
@@ -45,50 +43,44 @@ def _lowered(fn) -> str:
     return jax.jit(fn).lower(a, b).as_text()
 
 
-def test_inert_outside_its_context_and_on_the_cpu(monkeypatch):
-    def solve_a(a, b):
+def test_every_trace_of_a_small_matrix_is_unrolled_and_nothing_else(monkeypatch):
+    """No LAPACK call for MJX's 7 x 7 systems, in any trace (its OpenBLAS kernels differ per CPU);
+    larger or batched matrices keep the library."""
+
+    def solve(a, b):
         return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(a), b)
 
-    def solve_b(a, b):  # a second function: JAX caches traces per function
-        with small_linalg.unrolled():
-            return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(a), b)
+    assert "lapack_spotrf" not in _lowered(solve) and "lapack_strsm" not in _lowered(solve)
+    big = jnp.asarray(np.eye(small_linalg.MAX_N + 1), jnp.float32)
+    assert "lapack_spotrf" in jax.jit(jax.scipy.linalg.cho_factor).lower(big).as_text()
+    monkeypatch.setattr(small_linalg, "ENABLED", False)
 
-    assert "lapack_spotrf" in _lowered(solve_a)
-    assert "lapack_spotrf" in _lowered(solve_b)  # on the CPU the library, inside the context too
+    def solve_off(a, b):  # another function: JAX caches traces per function
+        return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(a), b)
 
-    def solve_c(a, b):
-        with small_linalg.unrolled():
-            return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(a), b)
+    assert "lapack_spotrf" in _lowered(solve_off)
 
-    monkeypatch.setattr(small_linalg, "PLATFORMS", ("cpu",))
-    assert "lapack_spotrf" not in _lowered(solve_c)
 
-    seen = []
-
-    def other_thread():
-        def solve_d(a, b):
-            return jax.scipy.linalg.cho_solve(jax.scipy.linalg.cho_factor(a), b)
-
-        seen.append("lapack_spotrf" in _lowered(solve_d))
-
-    with small_linalg.unrolled():  # a trace in another thread is not inside this context
-        t = threading.Thread(target=other_thread)
-        t.start()
-        t.join()
-    assert seen == [True]
+def test_the_simulation_programs_call_no_library(biped):
+    """An episode, its start (mjx.forward) included: no custom call at all, so XLA's code generation
+    alone decides its bits (`cpu_codegen`)."""
+    cfg = EpisodeConfig(duration=0.01)
+    ctrls = bench._batched(controllers.manual_pd(), 2)
+    text = jax.jit(rollout, static_argnames="cfg").lower(biped, ctrls, disturbance.impulse_sweep([0.0, 1.0]), cfg)
+    assert "custom_call" not in text.as_text()
 
 
 def test_rollout_unrolled_has_the_library_outcomes(biped, monkeypatch):
-    """The manual PD under an impulse sweep (1 ms pushes, 0-150 N s): the unrolled form (forced on the
-    CPU) gives the same falls and fall times as the library, final states to float32 rounding."""
+    """The manual PD under an impulse sweep (1 ms pushes, 0-150 N s): the unrolled form gives the same
+    falls and fall times as the library (LAPACK here), final states to float32 rounding."""
     cfg = EpisodeConfig(duration=1.5)
     n = 48
     ctrls = bench._batched(controllers.manual_pd(), n)
     pushes = disturbance.impulse_sweep(np.linspace(0.0, 150.0, n), start=0.3)
-    lib = jax.tree_util.tree_map(np.asarray, rollout(biped, ctrls, pushes, cfg)[0])
-    monkeypatch.setattr(small_linalg, "PLATFORMS", ("cpu",))
-    jax.clear_caches()  # the choice is made while tracing
     unr = jax.tree_util.tree_map(np.asarray, rollout(biped, ctrls, pushes, cfg)[0])
+    monkeypatch.setattr(small_linalg, "ENABLED", False)
+    jax.clear_caches()  # the choice is made while tracing
+    lib = jax.tree_util.tree_map(np.asarray, rollout(biped, ctrls, pushes, cfg)[0])
     jax.clear_caches()
     assert (~lib.alive).sum() > 0 and lib.alive.sum() > 0  # the sweep crosses the fall boundary
     cmp = bench.compare_sweeps(lib, unr)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 import tomllib
@@ -39,10 +40,14 @@ def test_every_row_is_evaluated(in_repo):
 
 
 def test_an_evaluation_log_replays_bit_identically(in_repo):
-    """The table's standing numbers are the log's re-simulation, and replay rebuilds them from the log alone."""
+    """The table's standing numbers are the log's re-simulation, and replay rebuilds them from the log alone:
+    bit for bit on any x86-64 CPU with AVX2 under the log's versions (docs/reproducibility.md), within
+    tolerance and with the same outcomes under others (then replay says which)."""
     log = read_log(STUDY / "eval" / "manual_pd" / "champions.mcap")
     r = replay.replay(log, None, "mjx")
-    assert r.exact and r.ok, r.checks
+    assert r.ok, r.checks
+    same = replay.setting_differences(log, jax.devices("cpu")[0]) == []
+    assert r.exact == same and (same or r.why), r.why
     ev = table.stand_outcome(STUDY / "eval" / "manual_pd" / "champions.mcap")
     assert [s["alive"] for s in r.scenarios] == ev["curve"]["alive"]
 

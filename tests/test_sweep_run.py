@@ -439,21 +439,11 @@ def test_sharded_over_4_devices_equals_one_device(tmp_path):
     assert split == {"batched": False, "members": None, "arg_devices": 4, "arg_split": True, "compiled_devices": 4,
                      "compiled_split": True, "shards": [[2, 6]]}  # fmt: skip
     pop = got["population"]  # against m000 of the one-device sweep (= m000 alone, unsharded)
-    # Not bit-identical: each device evaluates 2 genomes, and XLA's code for a batch of 2 rounds
-    # differently from a batch of 8 (on one device too: 8 genomes as 4 batches of 2 give other last
-    # bits), and the pool's reductions are summed in another order. What the GA evaluates on the device
-    # may differ by float32 rounding (measured: fitness_best, fitness_mean, fitness_std, diversity,
-    # <term>_champion, <term>_mean, <term>_std; at most 2.4e-7 absolute, 2.5e-6 relative) and so the
-    # elites' kept evaluations and champion.json's ga_fitness, ga_terms. The genomes bred, the
-    # champions, the random keys, the hall of fame and everything the host re-simulates alone
-    # (fitness_resim, <term>_resim, best_ever, reproduces) are bit-identical.
-    evaluated = {"fitness_best", "fitness_mean", "fitness_std", "diversity", "sigma_mean"}
-    for col, d in pop["columns"].items():
-        assert col in evaluated or col.endswith(("_champion", "_mean", "_std")), (col, d)
-        assert d["allclose"], (col, d)  # rtol = atol = 1e-6 (atol: a std of equal values is 0 or ~1e-7)
-    assert pop["champions"] and pop["generations"] == [3, 3]
-    assert all(leaf.startswith((".elites.fitness", ".elites.terms", ".elites.aux")) for leaf in pop["state_differs"])
-    assert set(pop["champion_json"]) <= {"ga_fitness", "ga_terms"}
+    # bit for bit too: each genome's evaluation is its own (no library kernel whose blocking depends
+    # on the batch: small_linalg, cpu_codegen), and the pool's statistics are summed in one fixed
+    # pairwise order whatever the split (ga.stats.tree_sum), where XLA would add each device's part
+    assert pop == {"columns": {}, "champions": True, "state_differs": [], "champion_json": [],
+                   "generations": [3, 3]}  # fmt: skip
 
 
 def _free_port() -> int:

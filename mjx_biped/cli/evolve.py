@@ -34,6 +34,11 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
         help="with --resume: continue even if the simulation or fitness code changed since the checkpoint "
         "(or the checkpoint predates code digests); the run then mixes two programs",
     )  # fmt: skip
+    p.add_argument(
+        "--allow-setting-change", action="store_true",
+        help="with --resume: continue even if the checkpoint was made under another bit-deciding setting "
+        "(device, XLA:CPU code generation, jax/mujoco versions: its config.toml's header); the run then mixes both",
+    )  # fmt: skip
     p.add_argument("--out", help=f"run directory (default {DEFAULT_ROOT}/<run.name>)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--no-mcap", action="store_true", help=f"do not log champions to <run>/{LOG_NAME}")
@@ -47,10 +52,12 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
 def command(args: argparse.Namespace, resume: bool | None = None) -> str:
     """The command line that makes this run (for the logs' metadata); with `resume`, the one that
     continues (True) or restarts (False) it, as the hints print it."""
-    flags = ("resume", "overwrite", "allow_code_change", "quiet", "no_mcap")
+    flags = ("resume", "overwrite", "allow_code_change", "allow_setting_change", "quiet", "no_mcap")
     on = {f for f in flags if getattr(args, f, False)}
     if resume is not None:
-        on = (on - {"resume", "overwrite", "allow_code_change"}) | ({"resume"} if resume else set())
+        on = (on - {"resume", "overwrite", "allow_code_change", "allow_setting_change"}) | (
+            {"resume"} if resume else set()
+        )
     parts = ["mjx-biped", "evolve", args.experiment, *(f"--set {o}" for o in args.overrides)]
     parts += [f"--{f.replace('_', '-')}" for f in flags if f in on]
     return " ".join(parts + ([f"--out {args.out}"] if args.out else []))
@@ -58,15 +65,15 @@ def command(args: argparse.Namespace, resume: bool | None = None) -> str:
 
 def _occupied(run_dir: RunDir, exp: experiment.Experiment, args: argparse.Namespace) -> str:
     """Why a plain run refuses the directory, and the commands that get out."""
-    try:
-        same = (run_dir.path / "config.toml").read_text() == exp.toml()
-    except OSError:
-        same = False
+    same = run_dir.config_text() == exp.toml()
     way_out = "replace it: add --overwrite; or write elsewhere: --out DIR"
     if same and run_dir.status() != "complete":
         return f"{run_dir.path} holds this run, unfinished; continue it: {command(args, resume=True)}; {way_out}"
     if same:
-        return f"{run_dir.path} holds this run, complete, but written by other simulation or fitness code; {way_out}"
+        return (
+            f"{run_dir.path} holds this run, complete, but written by other simulation or fitness code or under "
+            f"another bit-deciding setting (its config.toml's header); {way_out}"
+        )
     return f"{run_dir.path} already holds a run of another config; {way_out}"
 
 
@@ -84,9 +91,10 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     run_dir = RunDir(out)
     if not (args.resume or args.overwrite) and run_dir.holds_run():
         if run_dir.finished(exp.toml(), resume_checks.digest(exp)):
-            # same resolved config, seed and code: a rerun would write the same bits again
-            print(f"{out} already holds this run, complete (same config and code): results in {out}/summary.json, "
-                  f"champion.json, history.csv; --overwrite runs it again, --out DIR writes elsewhere")  # fmt: skip
+            # same resolved config, seed, code and setting: a rerun would write the same bits again
+            print(f"{out} already holds this run, complete (same config, code and setting): results in "
+                  f"{out}/summary.json, champion.json, history.csv; --overwrite runs it again, --out DIR writes "
+                  "elsewhere")  # fmt: skip
             return 0
         raise ConfigError(_occupied(run_dir, exp, args))
     resumes = run_dir.plan(args.resume, args.overwrite)
@@ -111,6 +119,7 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
         result = run_evolution(
             exp, out, sinks=sinks, resume=resumes, overwrite=args.overwrite, progress=progress,
             metadata={"command": command(args)}, allow_code_change=args.allow_code_change,
+            allow_setting_change=args.allow_setting_change,
         )  # fmt: skip
     except KeyboardInterrupt:
         if checkpoint.generations(run_dir.checkpoints):

@@ -8,7 +8,7 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_biped import __version__, model
+from mjx_biped import __version__, cpu_codegen, model
 from mjx_biped.coords import STATE_NAMES
 
 
@@ -28,6 +28,9 @@ def run(args: argparse.Namespace) -> int:
     mujoco.mj_forward(m, d)
     print(f"mjx-biped {__version__}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(f"devices: {', '.join(f'{x.platform}:{x.device_kind}' for x in jax.devices())}")
+    c = cpu_codegen.setting()  # what decides a CPU run's bits (docs/reproducibility.md)
+    print(f"XLA:CPU: {c['machine']}, instruction set {c['cpu_isa']}, YNNPACK fusions {c['ynn_fusions']}, oneDNN "
+          f"{c['onednn_isa']} (pinned by {c['pinned_by']}; in effect: {c['effective']})")  # fmt: skip
     print(f"timestep {cfg.timestep} s, solver {cfg.solver} x{cfg.iterations}, foot friction {cfg.friction}, "
           f"ankle limit {cfg.ankle_limit if cfg.ankle_limited else 'none'} N m")  # fmt: skip
     print(f"{'body':8s} {'mass kg':>8s} {'I_yy':>8s} {'COM z (standing) m':>20s}")

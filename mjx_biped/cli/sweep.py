@@ -36,6 +36,11 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
         "--allow-code-change", action="store_true",
         help="continue members checkpointed by other simulation or fitness code",
     )  # fmt: skip
+    p.add_argument(
+        "--allow-setting-change", action="store_true",
+        help="continue members checkpointed under another bit-deciding setting (device, XLA:CPU code generation, "
+        "versions)",
+    )  # fmt: skip
     p.add_argument("--devices", type=int, metavar="N", help="split members over N devices (default: all)")
     p.add_argument("--dry-run", action="store_true", help="list the members and their groups, run nothing")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -74,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     )
     opts = SweepOptions(
         overwrite=args.overwrite, mcap=not args.no_mcap, scene_scenarios=args.scene_scenarios, devices=args.devices,
-        allow_code_change=args.allow_code_change,
+        allow_code_change=args.allow_code_change, allow_setting_change=args.allow_setting_change,
     )  # fmt: skip
     t0 = time.perf_counter()
     try:

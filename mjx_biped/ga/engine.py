@@ -25,7 +25,7 @@ from mjx_biped.ga import selection, variation
 from mjx_biped.ga.hall_of_fame import update as update_hall_of_fame
 from mjx_biped.ga.params import Params, Structure
 from mjx_biped.ga.state import Elites, GAState, new_state
-from mjx_biped.ga.stats import GenerationStats, diversity, finite_mean_std
+from mjx_biped.ga.stats import GenerationStats, diversity, finite_mean_std, tree_sum
 
 EvaluateFn = Callable[[Any, jnp.ndarray], tuple[jnp.ndarray, dict[str, jnp.ndarray], Any]]
 ChunkFn = Callable[[GAState, Params, Any], tuple[GAState, GenerationStats]]
@@ -141,7 +141,7 @@ class Engine:
             std=std,
             invalid=jnp.sum(~jnp.isfinite(f_new)).astype(jnp.int32),
             best_ever=hof.fitness[0],
-            sigma_mean=jnp.mean(sig),
+            sigma_mean=tree_sum(jnp.ravel(sig)) / sig.size,
             diversity=spread,
             on_bound=on_bound,
             evaluated=jnp.int32(m),

@@ -30,13 +30,26 @@ class GenerationStats:
     aux: Any  # the champion's slice of the evaluation's aux (None if none)
 
 
+def tree_sum(x: jnp.ndarray, axis: int = 0) -> jnp.ndarray:
+    """Sum along `axis` in a fixed pairwise order (zero-padded to a power of two, halves added
+    elementwise), whatever the devices the axis is split over: a population sharded over 4 devices
+    gets the very bits of one device's sum (XLA would add each device's part, then the parts)."""
+    x = jnp.moveaxis(x, axis, 0)
+    n = 1 << max(x.shape[0] - 1, 0).bit_length()
+    x = jnp.concatenate([x, jnp.zeros((n - x.shape[0], *x.shape[1:]), x.dtype)]) if n > x.shape[0] else x
+    while x.shape[0] > 1:
+        half = x.shape[0] // 2
+        x = x[:half] + x[half:]
+    return x[0]
+
+
 def finite_mean_std(x: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """Mean and sd over the finite values (NaN when none is)."""
+    """Mean and sd over the finite values (NaN when none is); `tree_sum`s, so the same bits on any devices."""
     ok = jnp.isfinite(x)
-    n = jnp.sum(ok)
+    n = jnp.sum(ok)  # integers: exact in any order
     safe = jnp.where(ok, x, 0.0)
-    mean = jnp.sum(safe) / jnp.maximum(n, 1)
-    var = jnp.sum(jnp.where(ok, (x - mean) ** 2, 0.0)) / jnp.maximum(n, 1)
+    mean = tree_sum(safe) / jnp.maximum(n, 1)
+    var = tree_sum(jnp.where(ok, (x - mean) ** 2, 0.0)) / jnp.maximum(n, 1)
     nan = jnp.float32(jnp.nan)
     return jnp.where(n > 0, mean, nan), jnp.where(n > 0, jnp.sqrt(var), nan)
 
@@ -47,7 +60,9 @@ def diversity(pool: jnp.ndarray, lower: jnp.ndarray, upper: jnp.ndarray) -> tupl
     share of genes equal to their lower or upper bound. Genes with no range are left out."""
     width = upper - lower
     free = width > 0
-    spread = jnp.std(pool, axis=0) / jnp.where(free, width, 1.0)
+    mean = tree_sum(pool) / pool.shape[0]
+    sd = jnp.sqrt(tree_sum((pool - mean) ** 2) / pool.shape[0])
+    spread = sd / jnp.where(free, width, 1.0)
     n_free = jnp.maximum(jnp.sum(free), 1)
     on = ((pool == lower) | (pool == upper)) & free
-    return jnp.sum(jnp.where(free, spread, 0.0)) / n_free, jnp.sum(on) / (n_free * pool.shape[0])
+    return tree_sum(jnp.where(free, spread, 0.0)) / n_free, jnp.sum(on) / (n_free * pool.shape[0])

@@ -44,7 +44,7 @@ from mjx_biped.log.reader import RunLog, read_log
 from mjx_biped.log.resim import Resim, Resimulator, controller_json
 from mjx_biped.log.resume import check_resumable, copy_generations
 from mjx_biped.log.spec_io import dumps, jsonable, number, spec_to_dict
-from mjx_biped.provenance import code_digest, package_versions
+from mjx_biped.provenance import BITS_PREFIX, bits, code_digest, package_versions
 from mjx_biped.reproduce import reproduces
 
 
@@ -132,6 +132,8 @@ class ChampionLogger(GenerationSink):
             "code_sha256": code_digest(type(self._spec.objective.fitness).__module__),
             **package_versions(),
             **{str(k): str(v) for k, v in metadata.items()},
+            # what decides the re-simulations' bits (replay compares bit for bit where these match)
+            **{BITS_PREFIX + k: v for k, v in bits(self._device).items()},
         }
         w.add_metadata(layout.METADATA, meta)
         self._channels, self._schema_of = {}, {}  # schemas: maps' keys declared for viewers (`embedded`)

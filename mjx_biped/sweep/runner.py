@@ -36,6 +36,7 @@ class SweepOptions:
     scene_scenarios: int = 4
     devices: int | None = None  # split members over this many devices (None: all that divide a group evenly)
     allow_code_change: bool = False
+    allow_setting_change: bool = False  # resume members checkpointed under another bit-deciding setting
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,7 +70,7 @@ def _member_run(sweep: Sweep, m: Member, opts: SweepOptions, progress) -> Member
         meta = {"sweep": str(sweep.path), "member": m.name}
         engine, context = (lambda: run_loop.engine_for(exp)), (lambda: run_loop.context_for(exp))
         return MemberRun(exp, run_dir.path, engine, context, sinks, resumes, opts.overwrite, progress.member(m.name),
-                         meta, opts.allow_code_change)  # fmt: skip
+                         meta, opts.allow_code_change, opts.allow_setting_change)  # fmt: skip
     except ConfigError as e:
         where = f"{sweep.path}: member {m.name} ({run_dir.path})"
         raise ConfigError(f"{where}: {e}; --overwrite starts it afresh") from None

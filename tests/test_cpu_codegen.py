@@ -1,0 +1,121 @@
+"""XLA:CPU's code generation pinned before JAX starts (mjx_biped.cpu_codegen): what is added to
+XLA_FLAGS, what a user's own flags keep, what a run records, and that the setting decides the bits."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mjx_biped import cpu_codegen, provenance
+
+ROOT = Path(__file__).parent.parent
+PIN = "--xla_cpu_max_isa=AVX2 --xla_cpu_experimental_ynn_fusion_type="
+
+
+@pytest.fixture
+def saved_state():
+    before = dict(cpu_codegen._state)
+    yield
+    cpu_codegen._state.clear()
+    cpu_codegen._state.update(before)
+
+
+def test_the_pin_is_added_to_the_users_flags_and_keeps_theirs(saved_state):
+    env = {}
+    s = cpu_codegen.pin(env, machine="x86_64")
+    assert env["XLA_FLAGS"] == PIN and env["ONEDNN_MAX_CPU_ISA"] == "AVX2"
+    assert s["cpu_isa"] == "AVX2" and s["ynn_fusions"] == "off" and s["onednn_isa"] == "AVX2"
+    assert s["pinned_by"] == "mjx-biped"
+    child = dict(env)  # a child process inherits the environment: the pin is still ours
+    assert cpu_codegen.pin(child, machine="x86_64") == s and child == env
+    env = {"XLA_FLAGS": "--xla_force_host_platform_device_count=4 --xla_cpu_max_isa=SSE4_2"}
+    s = cpu_codegen.pin(env, machine="x86_64")
+    assert env["XLA_FLAGS"] == (
+        "--xla_force_host_platform_device_count=4 --xla_cpu_max_isa=SSE4_2 --xla_cpu_experimental_ynn_fusion_type="
+    )
+    assert s["cpu_isa"] == "SSE4_2" and s["pinned_by"] == "mjx-biped and user"
+    env = {"XLA_FLAGS": "--xla_cpu_max_isa=AVX512 --xla_cpu_experimental_ynn_fusion_type=dot",
+           "DNNL_MAX_CPU_ISA": "AVX512_CORE"}  # fmt: skip
+    s = cpu_codegen.pin(env, machine="x86_64")
+    assert env["XLA_FLAGS"] == "--xla_cpu_max_isa=AVX512 --xla_cpu_experimental_ynn_fusion_type=dot"
+    assert "ONEDNN_MAX_CPU_ISA" not in env  # oneDNN's older name is theirs too
+    assert s["cpu_isa"] == "AVX512" and s["ynn_fusions"] == "on" and s["onednn_isa"] == "AVX512_CORE"
+    assert s["pinned_by"] == "user"
+
+
+def test_nothing_is_pinned_off_x86(saved_state):
+    env = {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    s = cpu_codegen.pin(env, machine="aarch64")
+    assert env == {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    assert (
+        s["cpu_isa"] == "host"
+        and s["onednn_isa"] == "host"
+        and s["pinned_by"].startswith("none")
+        and s["machine"] == "aarch64"
+    )
+
+
+def test_a_pin_after_jax_started_is_recorded_as_not_in_effect(saved_state, monkeypatch):
+    monkeypatch.setattr(cpu_codegen, "_backends_started", lambda: True)
+    assert cpu_codegen.pin({}, machine="x86_64")["effective"].startswith("no: JAX's backends started")
+
+
+def test_this_process_runs_pinned():
+    """conftest imports mjx_biped before any JAX backend starts: the suite runs what users run."""
+    s = cpu_codegen.setting()
+    if s["machine"] not in cpu_codegen.X86:
+        pytest.skip("not x86-64: nothing is pinned")
+    assert s["effective"] == "yes" and s["cpu_isa"].startswith("AVX2") and s["ynn_fusions"] == "off"
+    assert "--xla_cpu_max_isa=AVX2" in os.environ["XLA_FLAGS"] and os.environ["ONEDNN_MAX_CPU_ISA"] == "AVX2"
+    b = provenance.bits()
+    want = {"cpu_isa": s["cpu_isa"], "cpu_ynn_fusions": "off", "cpu_onednn_isa": "AVX2", "cpu_pin_effective": "yes"}
+    assert {k: b[k] for k in want} == want
+
+
+PROBE = r"""
+import hashlib, json, sys
+import mjx_biped
+import jax, jax.numpy as jnp, numpy as np
+from mjx_biped import controllers, disturbance, episode, model, provenance
+b = model.load(model.BipedConfig(iterations=1, ls_iterations=4))
+cfg = episode.EpisodeConfig(duration=0.3)
+ctrls = jax.tree_util.tree_map(lambda a: jnp.stack([a, a]), controllers.manual_pd())
+pushes = disturbance.impulse_sweep([20.0, -20.0], start=0.05)
+m = episode.rollout(b, ctrls, pushes, cfg)
+h = hashlib.sha256(b"".join(np.asarray(a).tobytes() for a in jax.tree_util.tree_leaves(m))).hexdigest()[:16]
+a = jnp.asarray(np.random.default_rng(0).standard_normal((7, 7)), jnp.float32)
+dot = hashlib.sha256(np.asarray(jax.jit(jnp.matmul)(a, a)).tobytes()).hexdigest()[:16]  # unfused: oneDNN
+print("RESULT " + json.dumps({"digest": h, "dot": dot, "bits": provenance.bits()}))
+"""
+
+
+def _probe(flags: str | None, **extra: str) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "ONEDNN_MAX_CPU_ISA", cpu_codegen.MARK)}
+    if flags is not None:
+        env["XLA_FLAGS"] = flags
+    env.update(extra)
+    env.update(JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads(next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT "))[7:])
+
+
+@pytest.mark.skipif(cpu_codegen.setting()["machine"] not in cpu_codegen.X86, reason="the pin is x86-64's")
+def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
+    """The same episodes under the pin (set by mjx_biped, or the same settings by hand) and under
+    other instruction sets: XLA's SSE4_2 code (no FMA) gives other episodes, oneDNN's SSE4.1 kernels
+    another product of the dots XLA leaves to it."""
+    pinned, by_hand = _probe(None), _probe(PIN, ONEDNN_MAX_CPU_ISA="AVX2")
+    other = _probe("--xla_cpu_max_isa=SSE4_2")
+    onednn = _probe(None, ONEDNN_MAX_CPU_ISA="SSE41")
+    assert (
+        pinned["bits"]["cpu_isa"] == by_hand["bits"]["cpu_isa"] == "AVX2" and pinned["bits"]["cpu_onednn_isa"] == "AVX2"
+    )
+    assert pinned["digest"] == by_hand["digest"] and pinned["dot"] == by_hand["dot"]
+    assert other["bits"]["cpu_isa"] == "SSE4_2" and other["digest"] != pinned["digest"]
+    assert onednn["bits"]["cpu_onednn_isa"] == "SSE41" and onednn["dot"] != pinned["dot"]
