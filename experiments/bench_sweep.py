@@ -64,7 +64,7 @@ def main() -> int:
     # this process only reads the device's name: without this JAX would take 75 % of the GPU's
     # memory here, and the runs (child processes) could not get theirs
     os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] = "false"
-    from mjx_biped import experiment
+    from mjx_biped.problem import experiment
 
     overrides = [f"run.generations={args.generations}", *args.overrides]
     exp = experiment.load(BASE, overrides)

@@ -17,7 +17,8 @@ import time
 import jax
 import numpy as np
 
-from mjx_biped import evaluate, experiment, model
+from mjx_biped.problem import evaluate, experiment
+from mjx_biped.sim import model
 
 
 def timed(fn, *args, repeats: int = 3) -> tuple[float, object]:

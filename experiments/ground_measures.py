@@ -7,9 +7,9 @@ seed's 20 N s push (1 ms at 0.5 s, 2 s episodes) on the default floor and a slip
 import jax
 import numpy as np
 
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, model
-from mjx_biped.episode import EpisodeConfig, broadcast, rollout
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance, model
+from mjx_biped.sim.episode import EpisodeConfig, broadcast, rollout
 
 
 def main() -> None:

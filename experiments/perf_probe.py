@@ -6,7 +6,7 @@ Stages (each skipped once the budget is spent; results rewritten after every row
 1. levers: B episodes of the bare standing rollout (manual PD, 1 s, an impulse sweep of 1 ms
    pushes at 0.5 s) for each variant: solver iterations/line-search iterations, the time loop's
    unroll, and MJX's 7 x 7 Cholesky calls as the library (cuSOLVER/cuBLAS) or unrolled
-   (`mjx_biped.small_linalg`). Steps/s (median of repeats) and the sweep's outcomes against the
+   (`mjx_biped.sim.small_linalg`). Steps/s (median of repeats) and the sweep's outcomes against the
    first variant's, episode by episode.
 2. profile: `jax.profiler` traces of a short rollout per variant; GPU kernels per step, their
    busy time per step, and the top kernels by time.
@@ -25,7 +25,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from mjx_biped import bench, model, small_linalg
+from mjx_biped.sim import model, small_linalg
+from mjx_biped.tools import bench
 
 VARIANTS = [  # (name, iterations, ls_iterations, unroll, unrolled linalg)
     ("4/8 lib", 4, 8, 1, False),

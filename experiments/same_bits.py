@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from mjx_biped import checkpoint
-from mjx_biped.history import TIMING
 from mjx_biped.log import read_log
+from mjx_biped.problem.history import TIMING
+from mjx_biped.run import checkpoint
 
 # champion.json / summary keys that are wall-clock or machine facts, not results
 CLOCK = ("wall_s", "compile_s", "resim_s", "steps_per_s_mean")

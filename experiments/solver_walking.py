@@ -19,8 +19,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import genomes
-from mjx_biped import disturbance, episode, model
-from mjx_biped.gait import gait_metrics
+from mjx_biped.sim import disturbance, episode, model
+from mjx_biped.sim.gait_metrics import gait_metrics
 
 HAND = Path(__file__).with_name("hand_walker.json")
 SETTINGS = ((4, 8), (1, 4))  # (iterations, ls_iterations): the default, and bench's fast lever

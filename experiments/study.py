@@ -11,7 +11,7 @@ program) into <root>/<sweep>; a finished member is kept and an interrupted one r
 stage can be run again (or on a GPU in pieces: experiments/study_gpu.sh). `--scale cpu` runs
 them at 64 genomes x 12 generations (8 for the gait). `eval` makes each row's evaluation log:
 a one-generation `mjx-biped evolve` whose every genome is the row's controller (the fixed-seed
-champion of a GA row), under the standing or walking pushes of mjx_biped/study/rows.py;
+champion of a GA row), under the standing or walking pushes of mjx_biped/tools/study/rows.py;
 `mjx-biped replay <root>/eval/<row>` reproduces every number the table takes from it.
 """
 
@@ -29,8 +29,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from mjx_biped.study import figures, table  # noqa: E402
-from mjx_biped.study.rows import ROWS, SWEEP_NAMES, evaluation, sweep_file  # noqa: E402
+from mjx_biped.tools.study import figures, table  # noqa: E402
+from mjx_biped.tools.study.rows import ROWS, SWEEP_NAMES, evaluation, sweep_file  # noqa: E402
 
 CPU_SCALE = {"population": 64, "generations": 12, "walk_gait_hand": 8}
 

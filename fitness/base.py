@@ -12,9 +12,9 @@ from collections.abc import Mapping
 
 import jax.numpy as jnp
 
-from mjx_biped.episode import EpisodeConfig, Metrics
 from mjx_biped.errors import ConfigError
 from mjx_biped.registry import Registry
+from mjx_biped.sim.episode import EpisodeConfig, Metrics
 
 _MODULES = ("standing", "standing_torque", "walking", "walking_cost", "walking_speed")
 WORST = -jnp.inf

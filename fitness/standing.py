@@ -21,7 +21,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from fitness.base import Fitness, register
-from mjx_biped.episode import EpisodeConfig, Metrics
+from mjx_biped.sim.episode import EpisodeConfig, Metrics
 
 _MIN_TIME = 1e-6  # s: guards the means of an episode that ended in its first step
 

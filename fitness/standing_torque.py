@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from fitness.base import Fitness, register
 from fitness.standing import STANDING_WEIGHTS, alive_mean, standing_terms
-from mjx_biped.episode import EpisodeConfig, Metrics
+from mjx_biped.sim.episode import EpisodeConfig, Metrics
 
 
 def torque_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:

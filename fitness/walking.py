@@ -19,7 +19,7 @@ import jax.numpy as jnp
 
 from fitness.base import Fitness, register
 from fitness.standing import alive_mean, pose_term, saturate, time_term
-from mjx_biped.episode import EpisodeConfig, Metrics
+from mjx_biped.sim.episode import EpisodeConfig, Metrics
 
 
 def distance_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:

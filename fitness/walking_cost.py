@@ -22,7 +22,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from fitness.base import Fitness, register
-from mjx_biped.episode import EpisodeConfig, Metrics
+from mjx_biped.sim.episode import EpisodeConfig, Metrics
 
 COURSE_STEP = 0.001  # s: the course's per-step costs are summed over 1 ms steps
 

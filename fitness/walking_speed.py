@@ -17,8 +17,8 @@ import jax.numpy as jnp
 
 from fitness.base import Fitness, register
 from fitness.standing import time_term as standing_time_term
-from mjx_biped.episode import EpisodeConfig, Metrics
-from mjx_biped.gait import gait_metrics
+from mjx_biped.sim.episode import EpisodeConfig, Metrics
+from mjx_biped.sim.gait_metrics import gait_metrics
 
 STEP_RATE = 1.5  # steps/s at which the steps term saturates
 MAX_COT = 2.0  # the effort term's floor: a cost of transport above this (e.g. no distance) is -2

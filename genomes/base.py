@@ -13,9 +13,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_biped.controllers import Controller
 from mjx_biped.errors import ConfigError
 from mjx_biped.registry import Registry
+from mjx_biped.sim.controllers import Controller
 
 _MODULES = ("pd", "lqr", "staged_linear", "staged_pd", "trajectory_pd", "gait")
 _REGISTRY = Registry("genomes", _MODULES, "encoder", "genome.encoder")

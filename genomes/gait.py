@@ -26,8 +26,8 @@ import numpy as np
 
 from genomes.base import register
 from genomes.layout import Layout, LayoutEncoder, block, bounds_option, int_option, require
-from mjx_biped.controllers import NJ, NX, Controller
-from mjx_biped.model import CALF_LEN, THIGH_LEN
+from mjx_biped.sim.controllers import NJ, NX, Controller
+from mjx_biped.sim.model import CALF_LEN, THIGH_LEN
 
 GAINS = ("kp_torso", "kd_torso", "kp_swing_hip", "kd_swing_hip", "kp_knee", "kd_knee", "kp_ankle", "kd_ankle")
 FEEDBACK = ("c_d", "c_v")

@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from genomes.base import Encoder
-from mjx_biped.controllers import NJ, NX, SWITCH_MODES, Controller, pd_gains
 from mjx_biped.errors import ConfigError, ShapeError
+from mjx_biped.sim.controllers import NJ, NX, SWITCH_MODES, Controller, pd_gains
 
 JOINTS = ("ankle", "knee", "hip")
 # Target-angle bounds (rad, +-) per joint type for encoders that evolve targets.

@@ -13,8 +13,8 @@ import numpy as np
 
 from genomes.base import Encoder, register
 from genomes.layout import angles_option, one_stage, one_stage_gains, positive_option
-from mjx_biped.controllers import NJ, NX, Controller
-from mjx_biped.coords import SEED_NAMES, STATE_NAMES
+from mjx_biped.sim.controllers import NJ, NX, Controller
+from mjx_biped.sim.coords import SEED_NAMES, STATE_NAMES
 
 K_NAMES = tuple(f"K[{row},{col}]" for row in SEED_NAMES for col in STATE_NAMES)
 

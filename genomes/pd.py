@@ -23,7 +23,7 @@ from genomes.layout import (
     pd_gains_of,
     pd_matrix,
 )  # fmt: skip
-from mjx_biped.controllers import Controller
+from mjx_biped.sim.controllers import Controller
 
 
 @register("pd")

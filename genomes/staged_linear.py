@@ -38,7 +38,7 @@ from genomes.layout import (
     switch_option,
 )
 from genomes.lqr import K_NAMES, k_bound
-from mjx_biped.controllers import NJ, NX, Controller
+from mjx_biped.sim.controllers import NJ, NX, Controller
 
 TARGET_NAMES = tuple(f"target_{j}_{side}" for side in ("l", "r") for j in JOINTS)
 

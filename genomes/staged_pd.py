@@ -42,7 +42,7 @@ from genomes.layout import (
     switch_option,
 )
 from genomes.staged_linear import TARGET_NAMES
-from mjx_biped.controllers import NJ, Controller
+from mjx_biped.sim.controllers import NJ, Controller
 
 LEGS = ("shared", "per_leg")
 SIDED_JOINTS = tuple(f"{j}_{side}" for side in ("l", "r") for j in JOINTS)

@@ -46,7 +46,7 @@ from genomes.layout import (
 )
 from genomes.staged_linear import TARGET_NAMES
 from genomes.staged_pd import LEGS, gain_names, gains6, host_gains
-from mjx_biped.controllers import NJ, Controller
+from mjx_biped.sim.controllers import NJ, Controller
 
 GAINS = ("shared", "per_stage")
 RAMPS = ("gene", "full")

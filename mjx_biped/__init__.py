@@ -8,7 +8,7 @@ __version__ = "0.1.0"
 # before JAX starts its CPU backend: the same bits on every x86-64 CPU with AVX2 (cpu_codegen)
 cpu_codegen.pin()
 
-from mjx_biped import small_linalg  # noqa: E402, F401  MJX's 7 x 7 Cholesky unrolled in every trace (no LAPACK)
+from mjx_biped.sim import small_linalg  # noqa: E402, F401  MJX's 7 x 7 Cholesky unrolled in every trace (no LAPACK)
 
 # first, before any module imports mujoco: a MUJOCO_GL that cannot work must not crash every
 # command, and mujoco-mjx's "Failed to import warp" must not reach stdout

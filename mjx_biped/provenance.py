@@ -18,8 +18,8 @@ _VERSIONS = ("jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "scipy", "mcap", 
 
 # the modules a champion's episodes and fitness are computed by: their source, hashed,
 # tells replay whether a mismatch may come from changed code rather than a damaged log
-SIM_MODULES = ("mjx_biped.model", "mjx_biped.coords", "mjx_biped.controllers", "mjx_biped.disturbance",
-               "mjx_biped.feet", "mjx_biped.episode", "mjx_biped.evaluate", "fitness.base")  # fmt: skip
+SIM_MODULES = ("mjx_biped.sim.model", "mjx_biped.sim.coords", "mjx_biped.sim.controllers", "mjx_biped.sim.disturbance",
+               "mjx_biped.sim.feet", "mjx_biped.sim.episode", "mjx_biped.problem.evaluate", "fitness.base")  # fmt: skip
 
 # what decides the bits of a program's results, besides the code and the inputs: the packages that
 # compile and simulate, XLA:CPU's code generation (`cpu_codegen`), and the device it runs on

@@ -2,8 +2,8 @@
 
 import sys
 
-from mjx_biped import replay
 from mjx_biped.log import read_log
+from mjx_biped.tools import replay
 
 for p in sys.argv[1:]:
     log = read_log(p)

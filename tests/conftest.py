@@ -6,9 +6,10 @@ import jax
 import pytest
 
 import mjx_biped  # noqa: F401  before any JAX backend starts: it pins XLA:CPU's code generation (cpu_codegen)
-from mjx_biped import model, run_loop
+from mjx_biped.run import loop as run_loop
+from mjx_biped.sim import model
 
-# No persistent compilation or program cache in tests (`mjx_biped.compile_cache`): every CLI call in
+# No persistent compilation or program cache in tests (`mjx_biped.run.compile_cache`): every CLI call in
 # this process (and every child it starts) compiles afresh, so compile counts and timings are the
 # program's own and nothing is written to the user's cache folder. tests/test_program_cache.py and
 # tests/test_bench_figures.py turn it on for what they check.

@@ -4,7 +4,7 @@
         python tests/distributed_check.py localhost:PORT NUM_PROCESSES PROCESS_ID
 
 Joins the cluster, splits an (8, 3) array over every device of every process with
-`mjx_biped.sharding` (as a sweep's members would be), sums it in one jitted program, gathers a
+`mjx_biped.run.sharding` (as a sweep's members would be), sums it in one jitted program, gathers a
 sharded result back to every process, and prints one JSON line. Exit 77: the backend refused to
 form a multi-process cluster.
 """
@@ -27,7 +27,7 @@ def main(coordinator: str, processes: int, process_id: int) -> dict:
     except Exception as e:  # the backend refuses: the caller skips, with this reason
         print(f"jax.distributed refused: {type(e).__name__}: {e}", flush=True)
         sys.exit(77)
-    from mjx_biped import sharding
+    from mjx_biped.run import sharding
 
     mesh = sharding.mesh()  # every device of every process
     x = np.arange(8 * 3, dtype=np.float32).reshape(8, 3)

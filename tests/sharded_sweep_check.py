@@ -22,10 +22,11 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from mjx_biped import run_loop, sharding
 from mjx_biped.ga.engine import Engine
-from mjx_biped.history import TIMING
-from mjx_biped.member_run import MemberRun
+from mjx_biped.problem.history import TIMING
+from mjx_biped.run import loop as run_loop
+from mjx_biped.run import sharding
+from mjx_biped.run.member import MemberRun
 from mjx_biped.sweep import spec
 from mjx_biped.sweep.runner import SweepOptions, run_sweep
 

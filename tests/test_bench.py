@@ -7,9 +7,9 @@ import types
 import numpy as np
 import pytest
 
-from mjx_biped import bench
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
+from mjx_biped.tools import bench
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,8 @@ benchmarks: results/bench.md)."""
 
 import pytest
 
-from mjx_biped import bench_figures
 from mjx_biped.errors import ConfigError
+from mjx_biped.tools import bench_figures
 
 TINY = ["run.generations=2", "run.population=8", "episode.duration=0.1", "log.checkpoint_every=0"]
 

@@ -9,10 +9,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_biped import checkpoint
 from mjx_biped.errors import LogError
 from mjx_biped.ga import Engine, GAOptions, from_score
-from mjx_biped.history import History
+from mjx_biped.problem.history import History
+from mjx_biped.run import checkpoint
 
 G = 5
 

@@ -16,8 +16,8 @@ import pytest
 from mjx_biped import gl
 from mjx_biped.cli import stand
 from mjx_biped.cli.main import BROKEN_PIPE, HelpFormatter, commands, main, parser
-from mjx_biped.progress import Progress
-from mjx_biped.standing import StandingReport
+from mjx_biped.run.progress import Progress
+from mjx_biped.tools.push_sweep import StandingReport
 
 COMMANDS = sorted(commands())
 CLI = [sys.executable, "-m", "mjx_biped.cli.main"]

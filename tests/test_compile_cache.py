@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-from mjx_biped import compile_cache
+from mjx_biped.run import compile_cache
 
 
 def test_folder_from_the_environment(tmp_path):

@@ -4,8 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_biped import controllers as ctl
 from mjx_biped.errors import ConfigError, ShapeError
+from mjx_biped.sim import controllers as ctl
 
 
 def test_pd_is_diagonal_feedback():

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjx_biped import coords, model
+from mjx_biped.sim import coords, model
 
 
 def _link_angles(m, d):

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjx_biped import disturbance
+from mjx_biped.sim import disturbance
 
 
 @settings(max_examples=40, deadline=None)

@@ -6,12 +6,12 @@ import jax
 import numpy as np
 import pytest
 
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance
-from mjx_biped.episode import EpisodeConfig, broadcast, rollout
 from mjx_biped.errors import ConfigError
 from mjx_biped.log import spec_io
-from mjx_biped.model import BipedConfig
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance
+from mjx_biped.sim.episode import EpisodeConfig, broadcast, rollout
+from mjx_biped.sim.model import BipedConfig
 
 CFG = EpisodeConfig(duration=2.5)
 

@@ -21,18 +21,21 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_biped import checkpoint, experiment, model, run_loop
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
-from mjx_biped.evaluate import champion_episodes, score_jit
 from mjx_biped.ga.engine import Engine
 from mjx_biped.ga.state import new_state
-from mjx_biped.history import TIMING
 from mjx_biped.log import LOG_NAME, ChampionLogger, read_log
-from mjx_biped.problem import biped_evaluate
-from mjx_biped.progress import Progress
-from mjx_biped.run_loop import run_evolution
-from mjx_biped.runs import RunDir
+from mjx_biped.problem import experiment
+from mjx_biped.problem.biped import biped_evaluate
+from mjx_biped.problem.evaluate import champion_episodes, score_jit
+from mjx_biped.problem.history import TIMING
+from mjx_biped.run import checkpoint
+from mjx_biped.run import loop as run_loop
+from mjx_biped.run.folder import RunDir
+from mjx_biped.run.loop import run_evolution
+from mjx_biped.run.progress import Progress
+from mjx_biped.sim import model
 
 TINY = """
 [run]

@@ -17,9 +17,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjx_biped import experiment
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
+from mjx_biped.problem import experiment
 
 EXPERIMENTS = sorted((Path(__file__).parent.parent / "experiments").glob("*.toml"))
 SMALL = {

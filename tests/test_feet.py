@@ -5,7 +5,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from mjx_biped import feet
+from mjx_biped.sim import feet
 
 AIR, STEP = 20, 0.05
 _events = jax.jit(feet.events, static_argnums=(4, 5))

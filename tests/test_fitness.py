@@ -11,9 +11,9 @@ import fitness
 import genomes
 from fitness.base import _load_all
 from fitness.walking_cost import COURSE_STEP
-from mjx_biped import disturbance as D
-from mjx_biped import episode as E
 from mjx_biped.errors import ConfigError
+from mjx_biped.sim import disturbance as D
+from mjx_biped.sim import episode as E
 
 _load_all()
 NAMES = sorted(fitness.REGISTRY)

@@ -14,10 +14,10 @@ import pytest
 
 import genomes
 from genomes.gait import MIRROR, MIRROR12
-from mjx_biped import disturbance as D
-from mjx_biped import episode as E
-from mjx_biped import model
-from mjx_biped.gait import gait_metrics
+from mjx_biped.sim import disturbance as D
+from mjx_biped.sim import episode as E
+from mjx_biped.sim import model
+from mjx_biped.sim.gait_metrics import gait_metrics
 
 HAND = Path(__file__).resolve().parents[1] / "experiments" / "hand_walker.json"
 

@@ -14,10 +14,10 @@ import fitness
 import genomes
 from fitness.base import _load_all as _load_fitness
 from genomes.base import _load_all
-from mjx_biped import controllers as C
-from mjx_biped import disturbance as D
-from mjx_biped import episode as E
 from mjx_biped.errors import BipedError, ConfigError, ShapeError
+from mjx_biped.sim import controllers as C
+from mjx_biped.sim import disturbance as D
+from mjx_biped.sim import episode as E
 
 _load_all()
 _load_fitness()

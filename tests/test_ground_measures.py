@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from mjx_biped import controllers as ctl
-from mjx_biped import coords, disturbance, model
-from mjx_biped.episode import EpisodeConfig, _rolled_x, broadcast, initial_data, rollout
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import coords, disturbance, model
+from mjx_biped.sim.episode import EpisodeConfig, _rolled_x, broadcast, initial_data, rollout
 
 LOW_MU = 0.02  # 15 N of friction: the seed push must slide the feet (40 N to stop the body in 0.5 s)
 

@@ -27,24 +27,31 @@ def contracts() -> dict[str, dict]:
 
 
 def modules() -> set[str]:
-    """mjx_biped's modules and subpackages (one level), found on disk."""
+    """mjx_biped's top-level modules and packages (the layers' folders), found on disk."""
     return {m.name for m in pkgutil.iter_modules([str(ROOT / "mjx_biped")])}
 
 
-def test_ga_forbidden_contract_lists_every_other_module():
-    forbidden = set(contracts()["ga-generic"]["forbidden_modules"])
-    expected = {"genomes", "fitness"} | {f"mjx_biped.{m}" for m in modules() - GA_MAY_IMPORT}
-    missing = sorted(expected - forbidden)
-    assert not missing, f"add to the ga-generic contract's forbidden_modules in pyproject.toml: {missing}"
-    extra = sorted(forbidden - expected)
-    assert not extra, f"ga-generic forbids what ga may import, or modules that do not exist: {extra}"
+def _placed() -> list[set[str]]:
+    """The layers contract's layers, top first, each as the set of names it holds."""
+    return [{n.strip() for n in re.split(r"[|:]", layer)} for layer in contracts()["layers"]["layers"]]
 
 
-def test_layers_contract_places_every_module():
-    layers = contracts()["layers"]["layers"]
-    placed = {name.strip() for layer in layers for name in re.split(r"[|:]", layer)}
+def test_layers_contract_places_every_package_and_module():
+    """The folders are the layers: a new module inside one needs no edit here, a new folder or
+    top-level module does."""
+    placed = set().union(*_placed())
     missing = sorted({f"mjx_biped.{m}" for m in modules()} - placed)
     assert not missing, f"put in a layer of the layers contract in pyproject.toml: {missing}"
+    assert len(contracts()["layers"]["layers"]) <= 12
+
+
+def test_the_ga_may_import_only_errors_and_struct():
+    """Everything above the GA is forbidden to it by the layers; of what lies below, only these."""
+    layers = _placed()
+    below = set().union(*layers[[i for i, layer in enumerate(layers) if "mjx_biped.ga" in layer][0] + 1 :])
+    forbidden = set(contracts()["ga-generic"]["forbidden_modules"])
+    allowed = {f"mjx_biped.{m}" for m in GA_MAY_IMPORT - {"ga"}}
+    assert below - forbidden == allowed, f"ga-generic must forbid {sorted(below - forbidden - allowed)}"
 
 
 def test_lint_imports_keeps_every_contract():

@@ -24,15 +24,19 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 
 from fitness.base import get as get_fitness
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, evaluate, gait, model, provenance, replay
-from mjx_biped.champion import ChampionRecord, RunSpec
+from mjx_biped import provenance
 from mjx_biped.cli.main import main
-from mjx_biped.episode import EpisodeConfig
 from mjx_biped.errors import ConfigError, LogError
 from mjx_biped.log import ChampionLogger, embedded, frames, layout, read_log, schema_check, spec_io
 from mjx_biped.log.resim import Resimulator
+from mjx_biped.problem import evaluate
+from mjx_biped.problem.champion import ChampionRecord, RunSpec
 from mjx_biped.provenance import code_digest
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance, model
+from mjx_biped.sim import gait_metrics as gait
+from mjx_biped.sim.episode import EpisodeConfig
+from mjx_biped.tools import replay
 
 RECORD_DT = 0.01
 GENE_NAMES = ("kp_ankle", "kp_knee", "kp_hip", "kd_ankle", "kd_knee", "kd_hip")

@@ -9,10 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import block_diag
 
-from mjx_biped import controllers, disturbance, episode, linearize, lqr
 from mjx_biped.cli.main import main
 from mjx_biped.errors import BipedError, ConfigError, LogError, ShapeError
-from mjx_biped.model import BipedConfig
+from mjx_biped.sim import controllers, disturbance, episode, linearize
+from mjx_biped.sim import lqr_design as lqr
+from mjx_biped.sim.model import BipedConfig
 
 CFG = BipedConfig()
 # jacfwd (float64) vs central differences with eps = 1e-6: we measure ~1e-10 (A) and ~4e-9 (B);

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from test_walking_metrics import ankle_pusher, thrower
 
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, feet, model, native
-from mjx_biped.episode import EpisodeConfig, broadcast, rollout
 from mjx_biped.errors import ConfigError
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance, feet, model, native
+from mjx_biped.sim.episode import EpisodeConfig, broadcast, rollout
 
 
 def test_mjx_matches_native_on_pd_standing_with_push(biped, native_model):

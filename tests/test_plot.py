@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from mjx_biped import plot
 from mjx_biped.cli.main import main
 from mjx_biped.cli.plot import FITNESS_PNG
 from mjx_biped.errors import ConfigError
+from mjx_biped.tools import plot
 
 HEADER = "generation,fitness_best,fitness_mean,fitness_std,invalid,best_ever,fitness_resim,reproduces"
 

@@ -7,7 +7,9 @@ import jax.numpy as jnp
 import pytest
 
 import genomes.base as genome_registry
-from mjx_biped import experiment, problem, run_loop
+from mjx_biped.problem import biped as problem
+from mjx_biped.problem import experiment
+from mjx_biped.run import loop as run_loop
 
 EXPERIMENTS = sorted(p.name for p in (Path(__file__).parent.parent / "experiments").glob("*.toml"))
 

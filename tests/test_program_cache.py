@@ -6,9 +6,10 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjx_biped import experiment, program_cache
 from mjx_biped.ga import Engine, GAOptions, from_score
-from mjx_biped.run_loop import run_evolution
+from mjx_biped.problem import experiment
+from mjx_biped.run import program_cache
+from mjx_biped.run.loop import run_evolution
 
 G = 5
 

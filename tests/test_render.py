@@ -10,9 +10,10 @@ import pytest
 from PIL import Image
 from test_log import shared_log
 
-from mjx_biped import model, render
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
+from mjx_biped.sim import model
+from mjx_biped.tools import render
 
 
 def _swaying(n: int = 41) -> tuple[np.ndarray, np.ndarray]:

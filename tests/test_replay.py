@@ -7,11 +7,13 @@ import numpy as np
 import pytest
 from test_log import GAINS, shared_log, write_log
 
-from mjx_biped import controllers as ctl
-from mjx_biped import provenance, replay, replay_native
+from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import LogError
 from mjx_biped.log import ChampionLogger, layout, read_log, spec_io
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.tools import native_compare as replay_native
+from mjx_biped.tools import replay
 
 
 @pytest.fixture(scope="module")

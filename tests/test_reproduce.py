@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mjx_biped.ga.state import HallOfFame
-from mjx_biped.reproduce import ABS_TOL, REL_TOL, admit, check_chunk, reproduces, tolerance
+from mjx_biped.problem.reproduce import ABS_TOL, REL_TOL, admit, check_chunk, reproduces, tolerance
 
 
 def empty(k: int = 3, g: int = 2) -> HallOfFame:

@@ -5,9 +5,10 @@ from __future__ import annotations
 import jax
 import numpy as np
 
-from mjx_biped import controllers, experiment, model
 from mjx_biped.log.resim import Resimulator, controller_json
-from mjx_biped.resim_pool import ResimPool
+from mjx_biped.problem import experiment
+from mjx_biped.run.resim_workers import ResimPool
+from mjx_biped.sim import controllers, model
 
 
 def test_a_worker_process_re_simulates_bit_for_bit():

@@ -10,11 +10,14 @@ import jax
 import pytest
 from test_evolve import TINY
 
-from mjx_biped import checkpoint, experiment, provenance, run_loop
-from mjx_biped import resume as resume_checks
+from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.ga.engine import Engine
-from mjx_biped.runs import RunDir
+from mjx_biped.problem import experiment
+from mjx_biped.run import checkpoint
+from mjx_biped.run import loop as run_loop
+from mjx_biped.run import resume as resume_checks
+from mjx_biped.run.folder import RunDir
 
 
 @pytest.fixture(scope="module")

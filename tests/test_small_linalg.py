@@ -6,8 +6,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mjx_biped import bench, controllers, disturbance, small_linalg
-from mjx_biped.episode import EpisodeConfig, rollout
+from mjx_biped.sim import controllers, disturbance, small_linalg
+from mjx_biped.sim.episode import EpisodeConfig, rollout
+from mjx_biped.tools import bench
 
 
 def _spd(seed: int, n: int = 7, cond: float = 1e3) -> np.ndarray:

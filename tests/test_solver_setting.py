@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 import genomes
-from mjx_biped import controllers, disturbance, experiment, model
-from mjx_biped.episode import EpisodeConfig, rollout
-from mjx_biped.gait import gait_metrics
+from mjx_biped.problem import experiment
+from mjx_biped.sim import controllers, disturbance, model
+from mjx_biped.sim.episode import EpisodeConfig, rollout
+from mjx_biped.sim.gait_metrics import gait_metrics
 
 ROOT = Path(__file__).parent.parent
 FAST, DEFAULT = (1, 4), (4, 8)

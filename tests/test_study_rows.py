@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mjx_biped import experiment
-from mjx_biped.study import rows, table
+from mjx_biped.problem import experiment
+from mjx_biped.tools.study import rows, table
 
 ROOT = Path(__file__).resolve().parents[1]
 

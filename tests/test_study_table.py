@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import tomllib
 
-from mjx_biped import replay
 from mjx_biped.log import read_log
-from mjx_biped.study import rows, table
+from mjx_biped.tools import replay
+from mjx_biped.tools.study import rows, table
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = Path("results/study")

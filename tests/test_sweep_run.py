@@ -25,11 +25,12 @@ import numpy as np
 import pytest
 from test_evolve import assert_same_run, deterministic
 
-from mjx_biped import experiment, run_loop
 from mjx_biped.cli.main import main
 from mjx_biped.ga.engine import Engine
-from mjx_biped.history import TIMING
 from mjx_biped.log import LOG_NAME
+from mjx_biped.problem import experiment
+from mjx_biped.problem.history import TIMING
+from mjx_biped.run import loop as run_loop
 from mjx_biped.sweep import report, spec
 from mjx_biped.sweep.progress import SweepProgress
 from mjx_biped.sweep.runner import SweepOptions, run_sweep
@@ -453,7 +454,7 @@ def _free_port() -> int:
 
 
 def test_jax_distributed_two_local_processes(tmp_path):
-    """Two processes of 2 CPU devices each, one `jax.distributed` cluster: `mjx_biped.sharding` places a
+    """Two processes of 2 CPU devices each, one `jax.distributed` cluster: `mjx_biped.run.sharding` places a
     tree over the 4 global devices and a jitted reduction over it agrees in both processes."""
     port = _free_port()
     cmd = [sys.executable, str(TESTS / "distributed_check.py"), f"localhost:{port}", "2"]

@@ -13,11 +13,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance
-from mjx_biped.episode import GRAVITY, EpisodeConfig, Metrics, broadcast, rollout
-from mjx_biped.gait import MIN_DISTANCE, UNITS, gait_metrics
-from mjx_biped.model import HIP_HEIGHT, TOTAL_MASS, BipedConfig, load
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance
+from mjx_biped.sim.episode import GRAVITY, EpisodeConfig, Metrics, broadcast, rollout
+from mjx_biped.sim.gait_metrics import MIN_DISTANCE, UNITS, gait_metrics
+from mjx_biped.sim.model import HIP_HEIGHT, TOTAL_MASS, BipedConfig, load
 
 CFG = EpisodeConfig(duration=0.8, record_every=1)
 WEIGHT = TOTAL_MASS * GRAVITY
@@ -156,8 +156,8 @@ def test_gait_metrics_are_finite_when_nothing_happened():
 _WALK_MJX = """
 import json, jax, jax.numpy as jnp, numpy as np
 from mjx_biped import controllers as ctl, disturbance, experiment, model
-from mjx_biped.episode import broadcast, rollout
-from mjx_biped.gait import gait_metrics
+from mjx_biped.sim.episode import broadcast, rollout
+from mjx_biped.sim.gait_metrics import gait_metrics
 exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
 c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
 m, _ = jax.device_get(rollout(model.load(exp.biped), c, p, exp.objective.episode))
@@ -178,7 +178,8 @@ def test_a_real_walk_counts_every_step_on_mjx_and_native():
     import sys
     from pathlib import Path
 
-    from mjx_biped import experiment, model, native
+    from mjx_biped.problem import experiment
+    from mjx_biped.sim import model, native
 
     root = Path(__file__).resolve().parents[1]
     out = subprocess.run([sys.executable, "-c", _WALK_MJX], cwd=root, capture_output=True, text=True, timeout=900)

@@ -67,7 +67,7 @@ def _write(path: Path, result: dict) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjx_biped import bench  # lazily: discovering subcommands must not load jax
+    from mjx_biped.tools import bench  # lazily: discovering subcommands must not load jax
 
     if args.figures:
         return _figures(args)
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _figures(args: argparse.Namespace) -> int:
-    from mjx_biped import bench_figures
+    from mjx_biped.tools import bench_figures
 
     names = list(bench_figures.FIGURES) if args.figures == ["all"] else args.figures
     spec = bench_figures.FigureSpec(generations=args.generations, walk_generations=args.walk_generations,

@@ -8,14 +8,15 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from mjx_biped import checkpoint, experiment
-from mjx_biped import resume as resume_checks
-from mjx_biped.champion import GenerationSink
 from mjx_biped.errors import ConfigError
 from mjx_biped.log import LOG_NAME, ChampionLogger
-from mjx_biped.progress import Progress, duration
-from mjx_biped.run_loop import run_evolution
-from mjx_biped.runs import RunDir
+from mjx_biped.problem import experiment
+from mjx_biped.problem.champion import GenerationSink
+from mjx_biped.run import checkpoint
+from mjx_biped.run import resume as resume_checks
+from mjx_biped.run.folder import RunDir
+from mjx_biped.run.loop import run_evolution
+from mjx_biped.run.progress import Progress, duration
 
 DEFAULT_ROOT = "results/runs"
 

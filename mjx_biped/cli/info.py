@@ -8,8 +8,9 @@ import jax
 import mujoco
 import numpy as np
 
-from mjx_biped import __version__, cpu_codegen, model
-from mjx_biped.coords import STATE_NAMES
+from mjx_biped import __version__, cpu_codegen
+from mjx_biped.sim import model
+from mjx_biped.sim.coords import STATE_NAMES
 
 
 def add_parser(sub, name: str) -> argparse.ArgumentParser:

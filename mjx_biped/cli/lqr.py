@@ -13,9 +13,12 @@ from mjx_biped.cli.common import non_negative, out_folder, positive
 def add_parser(sub, name: str) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help="analytic LQR of the standing biped: K (6x12, seed coordinates), JSON with --out",
                        description=__doc__.split("\n")[0])  # fmt: skip
-    # defaults (None) come from mjx_biped.lqr.LqrWeights, resolved in run(): discovery loads no jax
+    # defaults (None) come from mjx_biped.sim.lqr_design.LqrWeights, resolved in run(): discovery loads no jax
     weight = lambda flag, kind, what: p.add_argument(  # noqa: E731
-        flag, type=kind(flag), default=None, help=f"{what} (default: mjx_biped.lqr.LqrWeights; Q and R are printed)"
+        flag,
+        type=kind(flag),
+        default=None,
+        help=f"{what} (default: mjx_biped.sim.lqr_design.LqrWeights; Q and R are printed)",
     )
     weight("--q-angle", non_negative, "Q weight of every seed angle, rad^-2")
     weight("--q-rate", non_negative, "Q weight of every seed rate, (rad/s)^-2")
@@ -39,9 +42,9 @@ def _table(M: np.ndarray, rows, cols, fmt: str = "{:9.1f}") -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjx_biped import lqr
-    from mjx_biped.coords import SEED_NAMES, STATE_NAMES
-    from mjx_biped.model import BipedConfig
+    from mjx_biped.sim import lqr_design as lqr
+    from mjx_biped.sim.coords import SEED_NAMES, STATE_NAMES
+    from mjx_biped.sim.model import BipedConfig
 
     given = {k: getattr(args, k) for k in ("q_angle", "q_rate", "r_ankle", "r_joint")}
     weights = lqr.LqrWeights(**{k: v for k, v in given.items() if v is not None})

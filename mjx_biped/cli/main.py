@@ -10,8 +10,8 @@ import pkgutil
 import sys
 
 import mjx_biped.cli as cli_pkg
-from mjx_biped import compile_cache
 from mjx_biped.errors import BipedError
+from mjx_biped.run import compile_cache
 
 BROKEN_PIPE = 141  # 128 + SIGPIPE: what a C tool's exit status is when its reader goes away
 

@@ -29,7 +29,7 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
 
 def _check_targets(paths: list[Path], overwrite: bool) -> None:
     """Refuse, before drawing anything, to replace a file that is not one of our plots."""
-    from mjx_biped import plot
+    from mjx_biped.tools import plot
 
     for p in paths:
         if p.exists() and not overwrite and not (p.is_file() and plot.made_here(p)):
@@ -38,7 +38,7 @@ def _check_targets(paths: list[Path], overwrite: bool) -> None:
 
 def _history_only(args: argparse.Namespace, run_dir: Path) -> int:
     """A --no-mcap run: the fitness plot from history.csv; joints need the champions log."""
-    from mjx_biped import plot
+    from mjx_biped.tools import plot
 
     if args.generation is not None:
         raise ConfigError(f"--generation: {run_dir} has no champions log (evolve --no-mcap), only history.csv")
@@ -53,8 +53,8 @@ def _history_only(args: argparse.Namespace, run_dir: Path) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjx_biped import plot
     from mjx_biped.log import LOG_NAME, read_log
+    from mjx_biped.tools import plot
 
     given = Path(args.log)
     if given.is_dir() and not (given / LOG_NAME).exists() and (given / "history.csv").is_file():

@@ -1,7 +1,7 @@
 """`mjx-biped replay RUN.mcap`: re-simulate a logged champion from the log alone and check it.
 
 Exit 0: the replay matches the log (bit-identical on MJX on the writing backend, within
-tolerance on native MuJoCo) and reproduces the GA's own score (`mjx_biped.reproduce`); 1: it does not;
+tolerance on native MuJoCo) and reproduces the GA's own score (`mjx_biped.problem.reproduce`); 1: it does not;
 2: the log is missing, damaged or not ours.
 """
 
@@ -43,8 +43,8 @@ def _fall(scenario: dict) -> float | None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjx_biped import plot, render, replay
     from mjx_biped.log import read_log
+    from mjx_biped.tools import plot, render, replay
 
     if args.render is not None:
         render.check_output(args.render)  # fail before simulating: bad suffix, no ffmpeg for .mp4

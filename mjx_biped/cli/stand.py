@@ -44,13 +44,13 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
 
 def controller_for(args: argparse.Namespace, bcfg):
     """The controller the arguments name, for the model config `bcfg`."""
-    from mjx_biped import controllers
+    from mjx_biped.sim import controllers
 
     if args.controller == "pd":
         one = lambda v: v[0] if len(v) == 1 else v  # noqa: E731
         return controllers.pd(one(args.kp), one(args.kd))
     if args.controller == "lqr":
-        from mjx_biped import lqr
+        from mjx_biped.sim import lqr_design as lqr
 
         if args.gains:
             return lqr.load_gains(args.gains)
@@ -82,9 +82,9 @@ def report_lines(args: argparse.Namespace, report, impulses) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from mjx_biped import model
-    from mjx_biped.episode import EpisodeConfig
-    from mjx_biped.standing import sweep
+    from mjx_biped.sim import model
+    from mjx_biped.sim.episode import EpisodeConfig
+    from mjx_biped.tools.push_sweep import sweep
 
     if args.push_time + args.push_length >= args.duration:
         raise ConfigError(f"--push-time: the push must end before the episode ({args.duration:g} s)")

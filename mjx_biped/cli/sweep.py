@@ -7,11 +7,11 @@ import shlex
 import sys
 import time
 
-from mjx_biped import experiment
 from mjx_biped.errors import ConfigError
 from mjx_biped.log import LOG_NAME
-from mjx_biped.progress import Progress, duration
-from mjx_biped.run_loop import program_key
+from mjx_biped.problem import experiment
+from mjx_biped.run.loop import program_key
+from mjx_biped.run.progress import Progress, duration
 from mjx_biped.sweep import spec
 from mjx_biped.sweep.progress import SweepProgress
 from mjx_biped.sweep.runner import SweepOptions, run_sweep

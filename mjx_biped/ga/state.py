@@ -23,14 +23,6 @@ class HallOfFame:
     genomes: jnp.ndarray  # (k, G)
     fitness: jnp.ndarray  # (k,)
 
-    @property
-    def best_genome(self) -> jnp.ndarray:
-        return self.genomes[..., 0, :]
-
-    @property
-    def best_fitness(self) -> jnp.ndarray:
-        return self.fitness[..., 0]
-
 
 @pytree
 class Elites:

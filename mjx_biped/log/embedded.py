@@ -18,11 +18,11 @@ import json
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from mjx_biped.episode import Metrics
 from mjx_biped.errors import LogError
-from mjx_biped.history import TIMING
 from mjx_biped.log import layout
 from mjx_biped.log.frames import TRAJECTORY_FIELDS
+from mjx_biped.problem.history import TIMING
+from mjx_biped.sim.episode import Metrics
 
 METRICS = tuple(Metrics.__dataclass_fields__)
 

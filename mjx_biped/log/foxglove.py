@@ -33,11 +33,6 @@ def vec(p) -> dict:
     return {"x": x, "y": y, "z": z}
 
 
-def quat(q_wxyz) -> dict:
-    w, x, y, z = (float(v) for v in q_wxyz)
-    return {"x": x, "y": y, "z": z, "w": w}
-
-
 def color(rgba) -> dict:
     r, g, b, a = (float(v) for v in rgba)
     return {"r": r, "g": g, "b": b, "a": a}

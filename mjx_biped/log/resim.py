@@ -16,9 +16,6 @@ import json
 import jax
 import numpy as np
 
-from mjx_biped import evaluate, model
-from mjx_biped.champion import Resim, RunSpec
-from mjx_biped.controllers import Controller
 from mjx_biped.errors import LogError
 from mjx_biped.log import layout
 from mjx_biped.log.spec_io import (
@@ -30,6 +27,10 @@ from mjx_biped.log.spec_io import (
     spec_from_dict,
     spec_to_dict,
 )
+from mjx_biped.problem import evaluate
+from mjx_biped.problem.champion import Resim, RunSpec
+from mjx_biped.sim import model
+from mjx_biped.sim.controllers import Controller
 
 
 def controller_json(ctrl: Controller) -> dict:

@@ -12,13 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from mjx_biped.champion import RunSpec
 from mjx_biped.errors import BipedError, LogError
 from mjx_biped.log import layout
 from mjx_biped.log import mcap_records as mr
 from mjx_biped.log.frames import decode_trajectory
 from mjx_biped.log.schema_check import errors as schema_errors
 from mjx_biped.log.spec_io import loads, spec_from_dict
+from mjx_biped.problem.champion import RunSpec
 
 
 @dataclasses.dataclass(frozen=True)

@@ -19,15 +19,15 @@ from typing import Any
 import numpy as np
 
 from fitness import base as fitness_base
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance
-from mjx_biped.champion import RunSpec
-from mjx_biped.controllers import Controller
-from mjx_biped.disturbance import Push
-from mjx_biped.episode import EpisodeConfig
 from mjx_biped.errors import BipedError, ConfigError
-from mjx_biped.evaluate import Objective
-from mjx_biped.model import BipedConfig
+from mjx_biped.problem.champion import RunSpec
+from mjx_biped.problem.evaluate import Objective
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance
+from mjx_biped.sim.controllers import Controller
+from mjx_biped.sim.disturbance import Push
+from mjx_biped.sim.episode import EpisodeConfig
+from mjx_biped.sim.model import BipedConfig
 
 SPEC_FORMAT = "mjx-biped/run-spec/1"
 _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}

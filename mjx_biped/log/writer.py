@@ -14,7 +14,7 @@ written as it is, not simulated again. A champion whose controller is bit-identi
 the last re-simulated one (elitism) is not simulated again either: its summary repeats
 that one's and names the generation holding its frames and trajectory
 (`trajectory_generation`). Every summary says whether the re-simulation reproduces the
-GA's score (`mjx_biped.reproduce`). `/champion` and `/summary` carry the gait metrics of the GA's
+GA's score (`mjx_biped.problem.reproduce`). `/champion` and `/summary` carry the gait metrics of the GA's
 and of the re-simulated episodes (`frames.gait_dict`).
 
 Messages are built in their logical form and written as `wire.encode` maps them (format
@@ -35,17 +35,17 @@ import jax
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from mjx_biped import model
-from mjx_biped.champion import ChampionRecord, GenerationSink, RunSpec
-from mjx_biped.episode import Metrics
 from mjx_biped.errors import LogError
 from mjx_biped.log import embedded, frames, layout, wire
+from mjx_biped.log.append import check_resumable, copy_generations
 from mjx_biped.log.reader import RunLog, read_log
 from mjx_biped.log.resim import Resim, Resimulator, controller_json
-from mjx_biped.log.resume import check_resumable, copy_generations
 from mjx_biped.log.spec_io import dumps, jsonable, number, spec_to_dict
+from mjx_biped.problem.champion import ChampionRecord, GenerationSink, RunSpec
+from mjx_biped.problem.reproduce import reproduces
 from mjx_biped.provenance import BITS_PREFIX, bits, code_digest, package_versions
-from mjx_biped.reproduce import reproduces
+from mjx_biped.sim import model
+from mjx_biped.sim.episode import Metrics
 
 
 class ChampionLogger(GenerationSink):

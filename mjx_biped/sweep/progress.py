@@ -6,7 +6,7 @@ import math
 import statistics
 from collections.abc import Sequence
 
-from mjx_biped.progress import Progress, duration, number
+from mjx_biped.run.progress import Progress, duration, number
 
 
 class SweepProgress:

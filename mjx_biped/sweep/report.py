@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from mjx_biped.errors import LogError
-from mjx_biped.runs import write_atomic
+from mjx_biped.run.folder import write_atomic
 from mjx_biped.sweep.spec import Member, Sweep, describe
 
 STATUSES = ("complete", "running", "interrupted")  # as the run loop writes them in summary.json

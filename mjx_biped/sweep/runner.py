@@ -17,13 +17,14 @@ from pathlib import Path
 
 import jax
 
-from mjx_biped import resume as resume_checks
-from mjx_biped import run_loop, sharding
 from mjx_biped.errors import ConfigError
 from mjx_biped.log import LOG_NAME, ChampionLogger
-from mjx_biped.member_run import MemberRun, RunResult
-from mjx_biped.progress import Progress
-from mjx_biped.runs import RunDir
+from mjx_biped.run import loop as run_loop
+from mjx_biped.run import resume as resume_checks
+from mjx_biped.run import sharding
+from mjx_biped.run.folder import RunDir
+from mjx_biped.run.member import MemberRun, RunResult
+from mjx_biped.run.progress import Progress
 from mjx_biped.sweep import report
 from mjx_biped.sweep.progress import SweepProgress
 from mjx_biped.sweep.spec import Member, Sweep

@@ -31,9 +31,9 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from mjx_biped import experiment
 from mjx_biped.errors import BipedError, ConfigError
-from mjx_biped.experiment import Experiment
+from mjx_biped.problem import experiment
+from mjx_biped.problem.experiment import Experiment
 
 TOP_KEYS = ("base", "name", "out", "target", "seeds", "set", "grid", "zip")
 MAX_MEMBERS = 10_000

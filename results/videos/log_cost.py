@@ -16,11 +16,12 @@ import jax
 import numpy as np
 
 from fitness.base import get as get_fitness
-from mjx_biped import controllers as ctl
-from mjx_biped import disturbance, evaluate, model
-from mjx_biped.champion import ChampionRecord, RunSpec
-from mjx_biped.episode import EpisodeConfig
 from mjx_biped.log import ChampionLogger
+from mjx_biped.problem import evaluate
+from mjx_biped.problem.champion import ChampionRecord, RunSpec
+from mjx_biped.sim import controllers as ctl
+from mjx_biped.sim import disturbance, model
+from mjx_biped.sim.episode import EpisodeConfig
 
 p = argparse.ArgumentParser()
 p.add_argument("--scenarios", type=int, nargs="+", default=[1, 2])

@@ -22,11 +22,12 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from fitness.base import get as get_fitness  # noqa: E402
-from mjx_biped import controllers as ctl  # noqa: E402
-from mjx_biped import disturbance, evaluate, model  # noqa: E402
-from mjx_biped.champion import ChampionRecord, RunSpec  # noqa: E402
-from mjx_biped.episode import EpisodeConfig  # noqa: E402
 from mjx_biped.log import ChampionLogger  # noqa: E402
+from mjx_biped.problem import evaluate  # noqa: E402
+from mjx_biped.problem.champion import ChampionRecord, RunSpec  # noqa: E402
+from mjx_biped.sim import controllers as ctl  # noqa: E402
+from mjx_biped.sim import disturbance, model  # noqa: E402
+from mjx_biped.sim.episode import EpisodeConfig  # noqa: E402
 
 HERE = Path(__file__).parent
 GENES = ("kp_ankle", "kp_knee", "kp_hip", "kd_ankle", "kd_knee", "kd_hip")

@@ -1,0 +1,203 @@
+"""The run loop: an experiment's GA run (or a group of runs as one program), chunk by chunk, with
+history, checkpoints, sinks and files.
+
+Generations run `log.interval` at a time as one compiled `lax.scan`; after each chunk the
+host re-simulates every generation's champion alone (`log.resim`, on the CPU: the program
+logs and `mjx-biped replay` run), checks that it reproduces the GA's score
+(`mjx_biped.problem.reproduce`) and admits it to the hall of fame only if it does, records the history,
+reports progress, hands every champion with its re-simulation to the sinks and, every
+`log.checkpoint_every` generations and at the end, writes a checkpoint and the run's
+files. The device runs the next chunk while the host re-simulates (the generations never read
+the hall of fame). Sinks get `start` once, `generation` per generation and `close` always
+(also on an error or Ctrl-C, after which a checkpoint of the last finished chunk is written).
+
+A group (`run_group`) is several experiments of one program (`program_key`): their GA
+states, GA params and problem contexts are stacked along a member axis and one vmapped,
+jitted chunk advances them all; each member keeps its own run directory, history and sinks.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+import genomes.base as genome_registry
+from mjx_biped.ga.engine import Engine
+from mjx_biped.problem import biped as problem
+from mjx_biped.problem.champion import GenerationSink
+from mjx_biped.problem.experiment import Experiment
+from mjx_biped.run import program_cache
+from mjx_biped.run.member import MemberRun, RunResult
+from mjx_biped.run.progress import Progress
+from mjx_biped.run.resim_workers import ResimPool
+from mjx_biped.sim import model
+
+_ENGINES: dict[tuple, Engine] = {}
+
+
+def program_key(exp: Experiment) -> tuple:
+    """What fixes an experiment's compiled generation: experiments with equal keys share one program
+    (and run as one group of a sweep); everything else about them is traced."""
+    return (
+        problem.ProblemKey.of(exp.encoder.name, exp.encoder_options, exp.objective),
+        exp.ga.structure(exp.population, exp.encoder.size),
+        exp.biped,
+        tuple(exp.scenarios.force.shape),
+        exp.generations,
+        exp.log.interval,
+        exp.log.checkpoint_every,
+    )
+
+
+def engine_for(exp: Experiment) -> Engine:
+    """The experiment's engine; experiments of one program share one (and its compiled chunks)."""
+    key = program_key(exp)[:3]
+    if key not in _ENGINES:
+        enc = genome_registry.get(exp.encoder.name, **exp.encoder_options)
+        evaluate = problem.biped_evaluate(enc, exp.objective)
+        structure = exp.ga.structure(exp.population, enc.size)
+        _ENGINES[key] = Engine(structure, enc.lower, enc.upper, enc.sigma(), evaluate, host_hall_of_fame=True)
+    return _ENGINES[key]
+
+
+def clear_engines() -> None:
+    """Forget every engine and its compiled programs (a long-lived process frees their memory)."""
+    _ENGINES.clear()
+
+
+def context_for(exp: Experiment) -> problem.Context:
+    """The experiment's traced evaluation context: model arrays, push scenarios, fitness weights."""
+    return (model.load(exp.biped), exp.scenarios, problem.weights_of(exp.objective))
+
+
+def stack(trees: Sequence[Any]) -> Any:
+    return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *trees)
+
+
+def member_slice(tree: Any, i: int) -> Any:
+    return jax.tree_util.tree_map(lambda a: a[i], tree)
+
+
+def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None) -> list[RunResult]:
+    """Advance every member run (equal `program_key`, equal generation done) to its last generation.
+    `batched`: as one vmapped program over the stacked members (else exactly one run, unbatched);
+    `shard(tree) -> tree` places the stacked arguments on devices (`mjx_biped.run.sharding`)."""
+    if not runs:
+        return []
+    if not batched and len(runs) != 1:
+        raise ValueError("an unbatched group is one run")
+    if len({program_key(r.exp) for r in runs}) != 1 or len({r.done for r in runs}) != 1:
+        raise ValueError("a group's members must share one program and their generation")
+    engine = engine_for(runs[0].exp)
+    exp0 = runs[0].exp
+    for r in runs:
+        r.begin()
+    if batched:
+        args = tuple(stack(x) for x in zip(*[(r.state, r.params, r.context) for r in runs], strict=True))
+        args = shard(args) if shard else args
+    else:
+        args = (runs[0].state, runs[0].params, runs[0].context)
+        args = shard(args) if shard else args
+    chunk_fns: dict[int, Any] = {}
+
+    def compiled(n: int):
+        if n not in chunk_fns:
+            e, steps = exp0.scenarios.force.shape[0], exp0.objective.episode.n_steps(exp0.biped.timestep)
+            who = f"{len(runs)} runs x " if batched else ""
+            shape = f"{who}{exp0.population} genomes x {e} scenario(s) x {steps} steps"
+            runs[0].note_all(runs, f"compiling {n} generation(s) per call: {shape}")
+            t0 = time.perf_counter()
+            folder = program_cache.folder()
+            if folder and program_cache.usable(shard, batched):
+                chunk_fns[n], _ = program_cache.compiled_chunk(engine, *args, n, folder, program_key(exp0))
+            else:
+                chunk_fns[n] = engine.compile(*args, k=n, batched=batched)
+            for r in runs:
+                r.timing["compile_s"] += time.perf_counter() - t0
+        return chunk_fns[n]
+
+    started: list[MemberRun] = []
+    workers = min(len(runs), os.cpu_count() or 1)
+    pool = ThreadPoolExecutor(max_workers=workers)
+    left = runs[0].done < exp0.generations
+    procs = ResimPool(workers) if left and use_processes(len(runs)) else None
+    try:
+        done, total = runs[0].done, exp0.generations
+        if done < total:
+            # the host's re-simulation program compiles while the device's does (in each worker, or
+            # here once per distinct objective: members that share it find it compiled)
+            distinct = (
+                list(runs) if procs else list({(r.exp.objective, r.exp.log.record_every): r for r in runs}.values())
+            )
+            warm = pool.submit(lambda: [w() for w in [r.warm_up(procs) for r in distinct]])
+            compiled(min(exp0.log.interval, total - done))
+            warm.result()
+        for r in runs:
+            r.start_sinks()
+            started.append(r)
+        pending = None  # (chunk size, dispatch time, the chunk's outputs not yet read)
+        while done < total:
+            if pending is None:
+                n = min(exp0.log.interval, total - done)
+                pending = (n, time.perf_counter(), compiled(n)(*args))
+            n, t0, (new_state, stats) = pending
+            stats = jax.device_get(stats)
+            dt = time.perf_counter() - t0
+            # the generations never read the hall of fame (the host's): the device starts the next
+            # chunk now and runs it while the host re-simulates this chunk's champions
+            args = (new_state, *args[1:])
+            args = shard(args) if shard else args  # as compiled (a no-op where the chunk kept the placement)
+            n_next = min(exp0.log.interval, total - done - n)
+            pending = (n_next, time.perf_counter(), compiled(n_next)(*args)) if n_next > 0 else None
+            per = [member_slice(stats, i) for i in range(len(runs))] if batched else [stats]
+            # the members' champions re-simulated at once: in worker processes (`use_processes`), else threads
+            waits = list(pool.map(lambda rs: rs[0].resimulate(rs[1], procs), zip(runs, per, strict=True)))
+            for i, r in enumerate(runs):
+                r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, waits[i]())
+            done += n
+    except KeyboardInterrupt:
+        for r in runs:
+            r.interrupted()
+        raise
+    finally:
+        pool.shutdown()
+        if procs:
+            procs.close()
+        errors = [e for r in started if (e := r.close()) is not None]
+        if errors:
+            raise errors[0]
+    return [r.finish() for r in runs]
+
+
+def use_processes(members: int) -> bool:
+    """Whether a group re-simulates its champions in worker processes: several members on a host of
+    4+ cores (`MJX_BIPED_RESIM_PROCESSES` = 1 or 0 overrides)."""
+    forced = os.environ.get("MJX_BIPED_RESIM_PROCESSES")
+    if forced in ("0", "1"):
+        return forced == "1"
+    return members > 1 and (os.cpu_count() or 1) >= 4
+
+
+def run_evolution(
+    exp: Experiment,
+    out_dir: str | Path,
+    sinks: Sequence[GenerationSink] = (),
+    resume: bool = False,
+    overwrite: bool = False,
+    progress: Progress | None = None,
+    metadata: dict | None = None,
+    allow_code_change: bool = False,
+    allow_setting_change: bool = False,
+) -> RunResult:
+    """Run (or resume) the experiment's GA, writing its run directory under `out_dir`. `resume` on a
+    directory without a checkpoint (a run stopped before its first generation) starts afresh."""
+    run = MemberRun(exp, out_dir, lambda: engine_for(exp), lambda: context_for(exp), sinks, resume, overwrite, progress,
+                    metadata, allow_code_change, allow_setting_change)  # fmt: skip
+    return run_group([run], batched=False)[0]

@@ -1,0 +1,101 @@
+"""What `--resume` checks before continuing a run from its latest checkpoint.
+
+A checkpoint continues only the run it was written by: the same experiment (its fingerprint:
+everything but run.generations and [log]), the same population shape, and the same simulation
+and fitness code (`provenance.code_digest`, stored as meta.code_sha256, as the champion log
+does). The config checks run before anything is built or compiled, so a wrong `--set` costs
+nothing; changed code is refused unless the user passes `--allow-code-change`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from mjx_biped import provenance
+from mjx_biped.errors import ConfigError, LogError
+from mjx_biped.ga.state import GAState
+from mjx_biped.problem.experiment import Experiment
+from mjx_biped.problem.history import History
+from mjx_biped.provenance import code_digest
+from mjx_biped.run import checkpoint
+from mjx_biped.run.folder import RunDir
+
+
+def digest(exp: Experiment) -> str:
+    """The code digest of the experiment's simulation and fitness modules."""
+    return code_digest(type(exp.objective.fitness).__module__)
+
+
+def latest(run_dir: RunDir) -> Path:
+    """The latest checkpoint of a run directory (one must exist)."""
+    return checkpoint.path_for(run_dir.checkpoints, checkpoint.generations(run_dir.checkpoints)[-1])
+
+
+def preflight(
+    run_dir: RunDir, exp: Experiment, allow_code_change: bool = False, allow_setting_change: bool = False
+) -> list[str]:
+    """Refuse (ConfigError, one line) a checkpoint the experiment cannot continue; returns notes
+    (code or setting changes the user allowed). Reads only the checkpoint: nothing is compiled."""
+    path = latest(run_dir)
+    meta, shape = checkpoint.peek(path)
+    if len(shape) != 2:
+        raise LogError(f"{path}: state.population has shape {list(shape)}, expected [population, genes]")
+    if shape[0] != exp.population:
+        raise ConfigError(
+            f"run.population: the checkpoint {path} holds {shape[0]} genomes, the experiment {exp.population}; "
+            "a resumed run keeps its population (start a new run: --out DIR or --overwrite)"
+        )
+    if shape[1] != exp.encoder.size:
+        raise ConfigError(
+            f"genome: the checkpoint {path} holds {shape[1]} genes per genome, the experiment's {exp.encoder.name} "
+            f"encoder {exp.encoder.size}; a resumed run keeps its genome (start a new run: --out DIR or --overwrite)"
+        )
+    if meta.get("fingerprint") != exp.fingerprint():
+        raise ConfigError(
+            f"--resume: the experiment differs from the one checkpointed in {run_dir.path} "
+            "(only run.generations and [log] may change)"
+        )
+    last = meta.get("generation")
+    if isinstance(last, int) and last > exp.generations:
+        raise ConfigError(f"--resume: the run is at generation {last}, past run.generations ({exp.generations})")
+    notes = _setting_notes(path, meta, allow_setting_change)
+    written, now = meta.get("code_sha256"), digest(exp)
+    if written == now:
+        return notes
+    what = (
+        f"the checkpoint {path} predates code digests: whether the simulation or fitness code changed is unknown"
+        if written is None
+        else f"the simulation or fitness code changed since the checkpoint {path} (code_sha256 {written}, now {now})"
+    )
+    if not allow_code_change:
+        raise ConfigError(f"--resume: {what}; pass --allow-code-change to continue it anyway, or --overwrite")
+    return [*notes, f"--allow-code-change: {what}; continuing with the code of now"]
+
+
+def _setting_notes(path: Path, meta: dict, allowed: bool) -> list[str]:
+    """Refuse a checkpoint made under another bit-deciding setting (`provenance.run_bits`: device,
+    XLA:CPU's code generation, versions) unless allowed; the note when allowed."""
+    diff = provenance.run_differences(meta.get("bits") or {}, provenance.run_bits())
+    if not diff:
+        return []
+    what = f"the checkpoint {path} was made under another setting ({'; '.join(diff[:4])}" + (
+        f"; {len(diff) - 4} more)" if len(diff) > 4 else ")"
+    )
+    if not allowed:
+        raise ConfigError(f"--resume: {what}: the run would mix two programs' bits; pass --allow-setting-change "
+                          "to continue it anyway, or --overwrite")  # fmt: skip
+    return [f"--allow-setting-change: {what}; continuing under this one (the run mixes both)"]
+
+
+def load(run_dir: RunDir, exp: Experiment, template: GAState) -> tuple[GAState, History, float, int]:
+    """(state, history, wall seconds so far, generation) of the latest checkpoint, checked against
+    `template` (`checkpoint.load`) after `preflight`."""
+    path = latest(run_dir)
+    state, arrays, meta = checkpoint.load(path, template)
+    last = int(meta["generation"])
+    if last and "fitness_resim" not in arrays:
+        raise ConfigError(
+            f"--resume: the checkpoint in {run_dir.path} predates re-simulated champions (no fitness_resim "
+            "in its history); start the run again with --overwrite"
+        )
+    return state, History.from_arrays(arrays), float(meta["wall_s"]), last

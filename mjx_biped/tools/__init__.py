@@ -1,0 +1,1 @@
+"""What the CLI offers besides running: replay, benchmarks, plots, videos, push sweeps, the study."""

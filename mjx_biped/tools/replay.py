@@ -1,0 +1,338 @@
+"""Replay a logged champion from the log alone and check it against the log.
+
+The model comes from the attached MJCF, the episode, fitness and scenarios from the
+attached RunSpec, the controller from the generation's `/champion` message. On MJX on
+the backend that wrote the log (the logger re-simulates on CPU) fitness, every term and
+metric, the gait metrics derived from them (`gait.gait_metrics`, recomputed and compared
+with the logged `/summary` gait), and every trajectory frame must be bit-identical; on another backend, or on
+native MuJoCo (float64, `native.rollout`), the trajectory must agree within
+`replay_native.NATIVE_TOLERANCE` over each scenario's `window` (until a fall or the feet's contacts differ;
+measured on standing and walking logs in results/replay.md). On every backend the GA's own
+score must reproduce (`ga_check`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import mujoco
+import numpy as np
+
+from mjx_biped.errors import BipedError, LogError
+from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
+from mjx_biped.log.reader import RunLog
+from mjx_biped.log.spec_io import controller_from_dict, number
+from mjx_biped.problem import evaluate
+from mjx_biped.problem.champion import RunSpec
+from mjx_biped.problem.reproduce import ABS_TOL, REL_TOL, reproduces, tolerance
+from mjx_biped.provenance import bits, code_digest, differences, package_versions, recorded_bits
+from mjx_biped.sim import model, native
+from mjx_biped.sim.controllers import Controller
+from mjx_biped.sim.episode import broadcast
+from mjx_biped.tools.native_compare import NATIVE_TOLERANCE, compare
+
+BACKENDS = ("mjx", "native")
+
+
+@dataclasses.dataclass(frozen=True)
+class Check:
+    name: str
+    ok: bool
+    detail: str
+
+
+@dataclasses.dataclass(frozen=True)
+class ReplayResult:
+    generation: int
+    backend: str  # mjx | native
+    exact: bool  # checked bit for bit (else within NATIVE_TOLERANCE, and on MJX the same outcomes)
+    why: list[str]  # why not bit for bit: the bit-deciding settings that differ from the log's
+    logged: dict  # the generation's /summary
+    fitness: float | None  # replayed (None on native: the metrics are MJX's)
+    terms: dict[str, float]
+    scenarios: list[dict]  # per scenario: alive, fall_time, steps, touchdowns, gait (MJX: {name: value})
+    trajectories: list[dict[str, np.ndarray]]  # replayed, per scenario
+    checks: list[Check]
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+
+def rebuild(log: RunLog) -> tuple[RunSpec, model.Biped, mujoco.MjModel]:
+    """The run's spec, MJX biped and native model, from the log's attachments only."""
+    spec = log.spec()
+    try:
+        return spec, model.load(spec.biped, xml=log.mjcf), model.native_model(spec.biped, xml=log.mjcf)
+    except (ValueError, mujoco.FatalError) as e:
+        raise LogError(f"{log.path}: the attached MJCF does not load ({e})") from None
+
+
+def champion_controller(log: RunLog, generation: int) -> Controller:
+    try:
+        return controller_from_dict(log.get(generation).champion["controller"], "champion.controller")
+    except BipedError as e:
+        raise LogError(f"{log.path}: generation {generation}: {e}") from None
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and bool(np.array_equal(a, b, equal_nan=a.dtype.kind == "f"))
+
+
+def _equal(a: float, b: float) -> bool:
+    return a == b or (math.isnan(a) and math.isnan(b))
+
+
+def _scenarios(alive, fall_time, steps=None, touchdowns=None, gait: dict | None = None) -> list[dict]:
+    out = []
+    for e in range(len(alive)):
+        s = {"alive": bool(alive[e]), "fall_time": float(fall_time[e])}
+        if steps is not None:
+            s.update(steps=int(steps[e]), touchdowns=[int(v) for v in touchdowns[e]])
+        if gait is not None:
+            s["gait"] = {k: v[e] for k, v in gait.items()}
+        out.append(s)
+    return out
+
+
+def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
+    s = log.get(g).summary
+    platform = s["backend"]
+    try:
+        device = jax.devices(platform)[0]
+    except RuntimeError:
+        device = jax.devices("cpu")[0]
+    why = setting_differences(log, device)
+    exact = device.platform == platform and device.device_kind == s["device"] and not why
+    with jax.default_device(device):
+        out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, s["record_every"])
+        fit, terms, m, traj = jax.device_get(out)
+        gait = gait_dict(m, spec.objective.episode.duration)
+    trajs = [{k: np.asarray(getattr(traj, k))[e] for k in TRAJECTORY_FIELDS} for e in range(len(logged_traj))]
+    checks = []
+    logged_fit = number(s["fitness"], "summary.fitness")
+    if exact:
+        checks.append(
+            Check("fitness", _equal(float(fit), logged_fit), f"replayed {float(fit)!r}, logged {logged_fit!r}")
+        )
+        logged_terms = {k: number(v, f"summary.terms.{k}") for k, v in s["terms"].items()}
+        bad = sorted(set(terms) ^ set(logged_terms))
+        bad += [k for k, v in terms.items() if k in logged_terms and not _equal(float(v), logged_terms[k])]
+        checks.append(Check("terms", not bad, f"differ: {bad}" if bad else "equal"))
+        logged_m, fields = s["metrics"], type(m).__dataclass_fields__
+        bad = sorted(set(logged_m) - set(fields))  # a logged metric this code no longer has
+        bad += [k for k in fields if k in logged_m and not _same(getattr(m, k), _metric(logged_m[k], getattr(m, k)))]
+        newer = sorted(set(fields) - set(logged_m))  # metrics added after the log was written: nothing to compare
+        note = f"; not in the log (written before them): {newer}" if newer else ""
+        checks.append(Check("metrics", not bad, (f"differ: {bad}" if bad else "equal") + note))
+        checks.append(_gait_check(gait, s.get("gait")))
+        bad = [f"s{e}.{k}" for e, (a, b) in enumerate(zip(trajs, logged_traj, strict=True)) for k in TRAJECTORY_FIELDS
+               if not _same(a[k], b[k])]  # fmt: skip
+        checks.append(Check("trajectory", not bad, f"differ: {bad[:6]}" if bad else "bit-identical"))
+    else:  # another setting rounds otherwise: the same outcomes, and close numbers
+        checks.append(_fitness_close(float(fit), logged_fit))
+        checks.append(_outcomes(s["metrics"], np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps)))
+        checks += _close(trajs, logged_traj, np.asarray(m.alive), np.asarray(m.fall_time), log, g)
+    scen = _scenarios(np.asarray(m.alive), np.asarray(m.fall_time), np.asarray(m.steps), np.asarray(m.touchdowns), gait)
+    return exact, why, float(fit), {k: float(v) for k, v in terms.items()}, scen, trajs, checks
+
+
+def setting_differences(log: RunLog, device) -> list[str]:
+    """The bit-deciding settings (`provenance.bits`) under which replaying on `device` differs from
+    what wrote the log; a log written before they were recorded differs in all."""
+    logged = recorded_bits(log.metadata)
+    if not logged:
+        return ["the log records no bit-deciding setting (written before mjx-biped recorded them)"]
+    return differences(logged, bits(device))
+
+
+def _fitness_close(replayed: float, logged: float) -> Check:
+    ok = reproduces(logged, replayed)
+    return Check("fitness", ok, f"replayed {replayed!r}, logged {logged!r} (tolerance {tolerance(logged):.3g}: "
+                 f"max({REL_TOL:g} |logged|, {ABS_TOL:g}))")  # fmt: skip
+
+
+def _outcomes(logged_m: dict, alive: np.ndarray, fall_time: np.ndarray, steps: np.ndarray) -> Check:
+    """Every scenario's outcome as logged: stood or fell (within NATIVE_TOLERANCE's fall time), steps."""
+    la = np.array([bool(v) for v in logged_m["alive"]])
+    lf = np.array([number(v, "summary.metrics.fall_time") for v in logged_m["fall_time"]])
+    ls = np.asarray(_numbers(logged_m["steps"]), np.int64) if "steps" in logged_m else steps
+    bad = [f"s{e}: {_outcome(la[e], lf[e], ls[e])} logged, {_outcome(alive[e], fall_time[e], steps[e])} replayed"
+           for e in range(len(la))
+           if la[e] != alive[e] or ls[e] != steps[e]
+           or (not la[e] and abs(lf[e] - fall_time[e]) > NATIVE_TOLERANCE["fall_time"])]  # fmt: skip
+    detail = f"{len(la)} scenario(s): stood or fell (fall time within {NATIVE_TOLERANCE['fall_time']} s), steps"
+    return Check("outcomes", not bad, f"differ: {'; '.join(bad[:4])}" if bad else f"the same in {detail}")
+
+
+def _outcome(alive, fall_time, steps) -> str:
+    return f"{'stands' if alive else f'falls at {float(fall_time):.3f} s'}, {int(steps)} steps"
+
+
+def _gait_check(gait: dict[str, list[float]], logged) -> Check:
+    """The replayed gait metrics against the logged ones, bit for bit (float32 values in JSON)."""
+    if logged is None:  # a log written before gait metrics: they derive from the metrics checked above
+        return Check("gait", True, "not in the log (written before them)")
+    bad = sorted(set(gait) ^ set(logged))
+    bad += [k for k, v in gait.items() if k in logged and not _same(np.float32(v), np.asarray(logged[k], np.float32))]
+    return Check("gait", not bad, f"differ: {bad}" if bad else "equal")
+
+
+def _metric(value, like) -> np.ndarray:
+    """A logged metrics field (JSON lists) as an array of the replayed field's dtype."""
+    like = np.asarray(like)
+    try:
+        a = np.asarray(_numbers(value), dtype=np.float64)
+        return a.astype(like.dtype) if a.shape == like.shape else a
+    except (TypeError, ValueError):
+        return np.zeros(0)
+
+
+def _numbers(v):
+    if isinstance(v, list):
+        return [_numbers(x) for x in v]
+    return {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}.get(v, v) if isinstance(v, str) else v
+
+
+def _close(trajs, logged_traj, alive, fall_time, log: RunLog, g: int) -> list[Check]:
+    s = log.get(g).summary
+    logged_alive = np.array([bool(v) for v in s["metrics"]["alive"]])
+    logged_fall = np.array([number(v, "summary.metrics.fall_time") for v in s["metrics"]["fall_time"]])
+    return [Check(*c) for c in compare(trajs, logged_traj, alive, fall_time, logged_alive, logged_fall)]
+
+
+def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
+    s = log.get(g).summary
+    cfg = dataclasses.replace(spec.objective.episode, record_every=s["record_every"])
+    ctrls, pushes = broadcast(ctrl, spec.scenarios)
+    r = native.rollout(nm, spec.biped, ctrls, pushes, cfg, nthread=1)
+    if r.qpos is None or r.qpos.shape[1] != logged_traj[0]["qpos"].shape[0]:
+        raise LogError(f"{log.path}: native replay recorded a different number of frames than the log")
+    trajs = []
+    for e in range(len(logged_traj)):
+        n = r.qpos.shape[1]
+        fell_at = r.fall_time[e] if not r.alive[e] else math.inf
+        alive = r.time[:n] < fell_at  # the native peer records no per-frame alive flag
+        trajs.append({"time": r.time, "qpos": r.qpos[e], "qvel": r.qvel[e], "torque": r.torque[e],
+                      "contacts": r.contacts[e], "alive": alive})  # fmt: skip
+    checks = _close(trajs, logged_traj, r.alive, r.fall_time, log, g)
+    return False, ["native MuJoCo (float64)"], None, {}, _scenarios(r.alive, r.fall_time), trajs, checks
+
+
+def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing: bool = False) -> Check:
+    """The GA's own score of the champion (`/champion`) against its replayed fitness (on native, which
+    gives none, the logged re-simulation), by `mjx_biped.problem.reproduce`'s rule. A champion the run flagged as
+    not reproducing fails unless `allow_not_reproducing`; a flag the numbers contradict always fails."""
+    gen = log.get(g)
+    ga = number(gen.champion["fitness"], "champion.fitness")
+    resim = number(gen.summary["fitness"], "summary.fitness") if replayed is None else replayed
+    ok, flagged_ok = reproduces(ga, resim), bool(gen.champion.get("reproduces", logged_reproduces(gen.summary)))
+    what = "replayed" if replayed is not None else "logged re-simulation"
+    detail = (f"generation {g}: GA score {ga!r}, {what} {resim!r} (tolerance {tolerance(ga):.3g}: "
+              f"max({REL_TOL:g} |GA|, {ABS_TOL:g}))")  # fmt: skip
+    if ok != flagged_ok:
+        return Check("GA score", False, f"{detail}: {'reproduces' if ok else 'does not reproduce'}, but the log "
+                     f"says it {'does' if flagged_ok else 'does not'}")  # fmt: skip
+    if ok:
+        return Check("GA score", True, f"{detail}: reproduces")
+    if allow_not_reproducing:
+        return Check("GA score", True, f"{detail}: does not reproduce, as flagged at run time "
+                     "(accepted: --allow-not-reproducing)")  # fmt: skip
+    return Check("GA score", False, f"{detail}: does not reproduce (flagged at run time; its result is the "
+                 "re-simulation; --allow-not-reproducing accepts it)")  # fmt: skip
+
+
+def replay(
+    log: RunLog, generation: int | None = None, backend: str = "mjx", allow_not_reproducing: bool = False
+) -> ReplayResult:
+    """Re-simulate generation `generation` (default: the last complete one) and check it, the GA's
+    score included (`ga_check`)."""
+    if backend not in BACKENDS:
+        raise LogError(f"--backend: {backend!r}; valid: {', '.join(BACKENDS)}")
+    gen = log.get(generation)
+    g = gen.generation
+    spec, biped, nm = rebuild(log)
+    ctrl = champion_controller(log, g)
+    logged_traj = log.trajectories(g)
+    if len(logged_traj) != int(spec.scenarios.force.shape[0]):
+        raise LogError(f"{log.path}: generation {g} logs {len(logged_traj)} scenarios, the spec has "
+                       f"{int(spec.scenarios.force.shape[0])}")  # fmt: skip
+    run = _mjx if backend == "mjx" else _native
+    exact, why, fit, terms, scen, trajs, checks = run(
+        log, spec, biped if backend == "mjx" else nm, ctrl, g, logged_traj
+    )
+    checks.append(ga_check(log, g, fit, allow_not_reproducing))
+    return ReplayResult(g, backend, exact, why, gen.summary, fit, terms, scen, trajs, checks)
+
+
+def version_notes(log: RunLog) -> list[str]:
+    """What differs from the code that wrote the log (then bit-identity may not hold)."""
+    now = package_versions()
+    notes = [f"log written with {k} {log.metadata[k]}, replaying with {v}" for k, v in now.items()
+             if k in log.metadata and log.metadata[k] != v and k != "mjx-biped"]  # fmt: skip
+    written = log.metadata.get("code_sha256")
+    try:
+        module = type(log.spec().objective.fitness).__module__
+    except LogError:
+        return notes
+    if written and written != code_digest(module):
+        notes.append(f"the simulation or fitness code changed since the log was written (code_sha256 {written}, "
+                     f"now {code_digest(module)})")  # fmt: skip
+    return notes
+
+
+def gait_line(g: dict[str, float]) -> str:
+    """One scenario's gait metrics (`gait.gait_metrics`) as a summary line."""
+    t = lambda kind: "/".join(f"{g[f'torque_{kind}_{j}']:.4g}" for j in ("ankle", "knee", "hip"))  # noqa: E731
+    return (f"    gait: {g['steps']:.0f} steps, distance {g['distance']:.4g} m, speed {g['speed']:.4g} m/s, "
+            f"step length {g['step_length']:.4g} m, step period {g['step_period']:.4g} s, time to fall "
+            f"{g['time_to_fall']:.4g} s, cost of transport {g['cost_of_transport']:.4g}, torque peak "
+            f"ankle/knee/hip {t('peak')} N m, rms {t('rms')} N m")  # fmt: skip
+
+
+def logged_reproduces(summary: dict) -> bool:
+    """Whether a generation's re-simulation reproduced the GA's score (as logged, or as
+    `mjx_biped.problem.reproduce` judges the logged numbers in a log written before the check)."""
+    if "reproduces" in summary:
+        return bool(summary["reproduces"])
+    ga, resim = number(summary["ga_fitness"], "summary.ga_fitness"), number(summary["fitness"], "summary.fitness")
+    return reproduces(ga, resim)
+
+
+def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
+    """A human summary of a replay: fitness and terms, steps, falls, touchdowns, the checks."""
+    s = r.logged
+    have = sorted(log.generations)
+    lines = [f"{log.path}: generation {r.generation} ({len(have)} complete generations, {have[0]}..{have[-1]})"
+             + ("" if log.complete else "; the file was not closed: a run in progress or cut short")]  # fmt: skip
+    lines += [f"  note: {n}" for n in version_notes(log)]
+    lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
+                 f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
+    if not logged_reproduces(s):
+        lines.append(f"  note: the champion alone does not reproduce the GA's score (tolerance "
+                     f"{tolerance(number(s['ga_fitness'], 'summary.ga_fitness')):.3g}); its result is the "
+                     "re-simulation")  # fmt: skip
+    if r.terms:
+        lines.append("  terms: " + ", ".join(f"{k}={v:.6g}" for k, v in sorted(r.terms.items())))
+    steps = round(log.run["duration"] / log.run["timestep"])
+    lines.append(f"  episode: {steps} steps of {log.run['timestep']} s, {s['frames']} frames every {s['record_every']}")
+    for e, sc in enumerate(r.scenarios):
+        fell = "stands to the end" if sc["alive"] else f"falls at {sc['fall_time']:.3f} s"
+        extra = f", {sc['steps']} steps, touchdowns L/R {sc['touchdowns']}" if "steps" in sc else ""
+        lines.append(f"  scenario {e}: {fell}{extra}")
+        if "gait" in sc:
+            lines.append(gait_line(sc["gait"]))
+    kind = "bit-identical" if r.exact else "within tolerance"
+    if r.exact:
+        b = recorded_bits(log.metadata)
+        lines.append(f"  compared bit for bit: replayed under the log's own setting ({b['platform']}, XLA:CPU "
+                     f"{b['cpu_machine']} {b['cpu_isa']}, jax {b['jax']}, mujoco {b['mujoco']})")  # fmt: skip
+    else:
+        lines.append(f"  compared within tolerance, not bit for bit: {'; '.join(r.why)}")
+    for c in r.checks:
+        how = "mjx_biped.problem.reproduce" if c.name == "GA score" else kind
+        lines.append(f"  check {c.name} ({how}): {'ok' if c.ok else 'FAILED'}: {c.detail}")
+    return lines
