@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mjx_biped.errors import ConfigError
-from mjx_biped.log import spec_io
+from mjx_biped.problem import spec_io
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import disturbance
 from mjx_biped.sim.episode import EpisodeConfig, broadcast, rollout

@@ -27,10 +27,10 @@ from fitness.base import get as get_fitness
 from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError, LogError
-from mjx_biped.log import ChampionLogger, embedded, frames, layout, read_log, schema_check, spec_io
-from mjx_biped.log.resim import Resimulator
-from mjx_biped.problem import evaluate
+from mjx_biped.log import ChampionLogger, embedded, frames, layout, read_log, schema_check
+from mjx_biped.problem import evaluate, spec_io
 from mjx_biped.problem.champion import ChampionRecord, RunSpec
+from mjx_biped.problem.resimulate import Resimulator
 from mjx_biped.provenance import code_digest
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import disturbance, model

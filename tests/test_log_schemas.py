@@ -17,14 +17,14 @@ import pytest
 import test_log
 from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
+from mjx_biped.ga.engine import GenerationStats
 
 from mjx_biped.errors import LogError
-from mjx_biped.ga.engine import GenerationStats
 from mjx_biped.log import ChampionLogger, embedded, layout, read_log, schema_check, wire
-from mjx_biped.log.resim import controller_json
-from mjx_biped.log.spec_io import controller_from_dict
 from mjx_biped.problem.history import History
 from mjx_biped.problem.reproduce import Reproduction
+from mjx_biped.problem.resimulate import controller_json
+from mjx_biped.problem.spec_io import controller_from_dict
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import model
 from mjx_biped.tools import replay

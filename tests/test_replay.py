@@ -10,7 +10,8 @@ from test_log import GAINS, shared_log, write_log
 from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import LogError
-from mjx_biped.log import ChampionLogger, layout, read_log, spec_io
+from mjx_biped.log import ChampionLogger, layout, read_log
+from mjx_biped.problem import spec_io
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.tools import native_compare as replay_native
 from mjx_biped.tools import replay

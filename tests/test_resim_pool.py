@@ -5,8 +5,8 @@ from __future__ import annotations
 import jax
 import numpy as np
 
-from mjx_biped.log.resim import Resimulator, controller_json
 from mjx_biped.problem import experiment
+from mjx_biped.problem.resimulate import Resimulator, controller_json
 from mjx_biped.run.resim_workers import ResimPool
 from mjx_biped.sim import controllers, model
 

@@ -1,26 +1,14 @@
 """A genetic algorithm in pure JAX, generic over flat genomes and fitness arrays.
 
-Static `Structure`, traced `Params`, the state pytree, selection, variation, hall of fame,
-and the engine's init / ask / tell. Knows nothing of what it optimises.
+`GA.init / ask / tell` (the evosax shape), one `GAOptions` dataclass from which the static
+`Structure` and traced `Params` follow, the state pytree, selections and crossovers registered
+by name (`ga.operators`, a file each), mutation, hall of fame. Knows nothing of what it optimises.
 """
 
-from mjx_biped.ga.engine import Engine, EvaluateFn, from_score
-from mjx_biped.ga.options import GAOptions
-from mjx_biped.ga.params import Params, Structure, make_params
-from mjx_biped.ga.state import Elites, GAState, HallOfFame, new_state
+from mjx_biped.ga.algorithm import GA
+from mjx_biped.ga.options import GAOptions, Params, Structure, make_params
+from mjx_biped.ga.state import GAState, HallOfFame, Scored, new_state
 from mjx_biped.ga.stats import GenerationStats
 
-__all__ = [
-    "Elites",
-    "Engine",
-    "EvaluateFn",
-    "GAOptions",
-    "GAState",
-    "GenerationStats",
-    "HallOfFame",
-    "Params",
-    "Structure",
-    "from_score",
-    "make_params",
-    "new_state",
-]
+__all__ = ["GA", "GAOptions", "GAState", "GenerationStats", "HallOfFame", "Params", "Scored", "Structure",
+           "make_params", "new_state"]  # fmt: skip

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from mjx_biped.ga.selection import rankable, ranking
+from mjx_biped.ga.ranking import rankable, ranking
 from mjx_biped.ga.state import HallOfFame
 
 

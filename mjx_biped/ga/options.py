@@ -1,49 +1,60 @@
-"""The GA's options as an experiment names them, split into static `Structure` and traced `Params`.
+"""The GA's options, one dataclass: each field is static (part of the compiled program) or traced.
 
-Hashable; checked on construction so the engine never sees an out-of-range option. Messages
-name the `ga.` key of an experiment file.
+`structure(N, G)` is the static part, hashable (what changing recompiles); `params(G)` the traced
+part, a pytree of float32 scalars passed into the jitted generation (runs differing only in
+these share one program, and a sweep stacks and vmaps them). Which is which is each field's
+`option(...)` marking: nothing else lists them. Checked on construction: a message names the
+`ga.` key of an experiment file. Selections and crossovers are the registered operators
+(`ga.operators`: a file each).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from typing import Any
+
+import jax.numpy as jnp
 
 from mjx_biped.errors import ConfigError
-from mjx_biped.ga.params import Params, Structure, default_taus, make_params
+from mjx_biped.ga import operators
+from mjx_biped.struct import pytree
 
-SELECTIONS = ("tournament", "truncation")
-CROSSOVERS = ("uniform", "blx", "none")
 BOUNDS = ("reflect", "clip")
-# the options that are traced (Params): runs differing only in these share a compiled program
-TRACED = ("mutation_rate", "mutation_scale", "crossover_rate", "blx_alpha", "sigma_min", "sigma_max")
+
+
+def option(default: Any, traced: bool = False) -> Any:
+    """A GA option: static (fixes the program) unless `traced` (a Params value)."""
+    return dataclasses.field(default=default, metadata={"traced": traced})
 
 
 @dataclasses.dataclass(frozen=True)
 class GAOptions:
     """How one generation turns an evaluated population into the next one."""
 
-    selection: str = "tournament"  # tournament | truncation
-    tournament_size: int = 3  # individuals drawn per tournament (with replacement)
-    truncation_fraction: float = 0.2  # truncation: parents drawn uniformly from this top fraction
-    elitism: int = 2  # best individuals kept unchanged (and not evaluated again) into the next generation
-    crossover: str = "blx"  # uniform | blx (BLX-alpha) | none
-    crossover_rate: float = 0.9  # probability that a child is a crossover (else a copy of parent a)
-    blx_alpha: float = 0.5  # BLX-alpha: children drawn from the parents' interval widened by alpha x its width
-    mutation_rate: float = 0.2  # probability that each gene of a child is mutated
-    mutation_scale: float = 1.0  # Gaussian sd of a mutation, times the encoder's per-gene sigma()
-    self_adaptive: bool = False  # evolve a per-individual, per-gene step multiplier (log-normal rule)
-    sigma_min: float = 1e-3  # bounds of the self-adaptive multiplier
-    sigma_max: float = 10.0
-    bounds: str = "reflect"  # out-of-range genes: reflect off the bound, or clip to it
-    hall_of_fame: int = 10  # distinct best-ever genomes kept
+    selection: str = option("tournament")  # a registered selection (ga.operators): tournament | truncation
+    tournament_size: int = option(3)  # individuals drawn per tournament (with replacement)
+    truncation_fraction: float = option(0.2)  # truncation: parents drawn uniformly from this top fraction
+    elitism: int = option(2)  # best individuals kept unchanged (and not evaluated again) into the next generation
+    crossover: str = option("blx")  # a registered crossover: uniform | blx (BLX-alpha) | none
+    crossover_rate: float = option(0.9, traced=True)  # probability that a child is a crossover (else a copy of a)
+    blx_alpha: float = option(0.5, traced=True)  # BLX-alpha: the parents' interval widened by alpha x its width
+    mutation_rate: float = option(0.2, traced=True)  # probability that each gene of a child is mutated
+    mutation_scale: float = option(1.0, traced=True)  # Gaussian sd of a mutation, times the per-gene sigma
+    self_adaptive: bool = option(False)  # evolve a per-individual, per-gene step multiplier (log-normal rule)
+    sigma_min: float = option(1e-3, traced=True)  # bounds of the self-adaptive multiplier
+    sigma_max: float = option(10.0, traced=True)
+    bounds: str = option("reflect")  # out-of-range genes: reflect off the bound, or clip to it
+    hall_of_fame: int = option(10)  # distinct best-ever genomes kept
 
     def __post_init__(self) -> None:
+        sel, cx = sorted(operators.selections()), sorted(operators.crossovers())
         checks = (
-            ("selection", self.selection in SELECTIONS, f"must be one of {', '.join(SELECTIONS)}"),
+            ("selection", self.selection in sel, f"must be one of {', '.join(sel)}"),
             ("tournament_size", self.tournament_size >= 2, "must be >= 2"),
             ("truncation_fraction", 0 < self.truncation_fraction <= 1, "must be in (0, 1]"),
             ("elitism", self.elitism >= 0, "must be >= 0"),
-            ("crossover", self.crossover in CROSSOVERS, f"must be one of {', '.join(CROSSOVERS)}"),
+            ("crossover", self.crossover in cx, f"must be one of {', '.join(cx)}"),
             ("crossover_rate", 0 <= self.crossover_rate <= 1, "must be in [0, 1]"),
             ("blx_alpha", 0 <= self.blx_alpha < 1e3, "must be >= 0"),
             ("mutation_rate", 0 <= self.mutation_rate <= 1, "must be in [0, 1]"),
@@ -57,6 +68,10 @@ class GAOptions:
             if not ok:
                 raise ConfigError(f"ga.{key}: {why}, got {getattr(self, key)!r}")
 
+    @classmethod
+    def traced_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls) if f.metadata["traced"])
+
     def check_population(self, population: int) -> None:
         """Options that depend on the population size."""
         if population < 2:
@@ -69,27 +84,64 @@ class GAOptions:
                 f"got {self.truncation_fraction}"
             )
 
+    def static(self) -> GAOptions:
+        """These options with every traced one at its default: equal for runs that share a program."""
+        return dataclasses.replace(self, **{k: getattr(GAOptions, k) for k in self.traced_names()})
+
     def structure(self, population: int, genes: int) -> Structure:
         """The static part for a population of N genomes of G genes."""
         self.check_population(population)
-        return Structure(
-            population=population,
-            genes=genes,
-            elitism=self.elitism,
-            selection=self.selection,
-            tournament_size=self.tournament_size,
-            truncation_count=max(1, round(self.truncation_fraction * population)),
-            crossover=self.crossover,
-            self_adaptive=self.self_adaptive,
-            bounds=self.bounds,
-            hall_of_fame=self.hall_of_fame,
-        )
+        return Structure(population, genes, self.static())
 
     def params(self, genes: int) -> Params:
-        """The traced part (self-adaptation rates: Schwefel's for G genes)."""
+        """The traced part, with Schwefel's self-adaptation rates for G genes."""
         tau_common, tau_gene = default_taus(genes)
-        return make_params(**{k: getattr(self, k) for k in TRACED}, tau_common=tau_common, tau_gene=tau_gene)
+        values = {k: getattr(self, k) for k in self.traced_names()}
+        return make_params(**values, tau_common=tau_common, tau_gene=tau_gene)
 
-    def static(self) -> GAOptions:
-        """These options with every traced one at its default: equal for runs that share a program."""
-        return dataclasses.replace(self, **{k: getattr(GAOptions, k) for k in TRACED})
+
+@dataclasses.dataclass(frozen=True)
+class Structure:
+    """The static shape of a GA: N, G and the static options (read through: `structure.elitism`)."""
+
+    population: int  # N: the selection pool, elites included
+    genes: int  # G
+    options: GAOptions = GAOptions()
+
+    def __getattr__(self, name: str) -> Any:  # the static options, read through
+        if name.startswith("__") or name not in GAOptions.__dataclass_fields__ or name in GAOptions.traced_names():
+            raise AttributeError(name)
+        return getattr(self.options, name)
+
+    @property
+    def children(self) -> int:
+        """Genomes evaluated per generation (ask's batch): the pool less its elites."""
+        return self.population - self.options.elitism
+
+    @property
+    def truncation_count(self) -> int:
+        """Truncation selection: parents are drawn from the best this many."""
+        return max(1, round(self.options.truncation_fraction * self.population))
+
+
+@pytree
+class Params:
+    """The traced options as float32 scalars (`params.mutation_rate`), plus the self-adaptation rates."""
+
+    values: dict
+
+    def __getattr__(self, name: str) -> jnp.ndarray:
+        values = self.__dict__.get("values")
+        if values is None or name not in values:
+            raise AttributeError(name)
+        return values[name]
+
+
+def default_taus(genes: int) -> tuple[float, float]:
+    """Schwefel's self-adaptation learning rates for G genes: (1/sqrt(2G), 1/sqrt(2 sqrt(G)))."""
+    return 1.0 / math.sqrt(2.0 * genes), 1.0 / math.sqrt(2.0 * math.sqrt(genes))
+
+
+def make_params(**values: float) -> Params:
+    """Params from plain numbers (each as a float32 scalar)."""
+    return Params({k: jnp.float32(v) for k, v in values.items()})

@@ -1,14 +1,14 @@
-"""The GA's whole state as one pytree: no Python-side state, static shapes per structure.
+"""The GA's whole state as one pytree: genomes and their fitness only (no problem data).
 
-Ask/tell order: `population` (N - E, G) is the batch to evaluate next; the elites (E, G) were
-evaluated before and keep their fitness, terms and aux (episodes are deterministic, so
-evaluating them again would only repeat work). Several states of one structure stack along
-a new leading axis, so a sweep can `vmap` the generation over them.
+`ask` breeds the next batch of N - E children from `pool` (the last ranked pool: elites and
+children with their fitness); `tell` ranks the elites (E, kept with their fitness: episodes
+are deterministic, so they are never evaluated again) with the evaluated children and keeps
+the E best. Generation 0 evaluates the given population's first N - E genomes (`start`); its
+last E wait as elites not yet evaluated (fitness -inf). Several states of one structure stack
+along a new leading axis, so a sweep can `vmap` the generation over them.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -25,56 +25,51 @@ class HallOfFame:
 
 
 @pytree
-class Elites:
-    """The E best of the last pool with what their evaluation gave (fitness -inf: not evaluated yet)."""
+class Scored:
+    """Genomes with their self-adaptive step multipliers and fitness (-inf: not evaluated yet)."""
 
-    genomes: jnp.ndarray  # (E, G)
-    sigma: jnp.ndarray  # (E, G)
-    fitness: jnp.ndarray  # (E,)
-    terms: dict  # {name: (E,)}
-    aux: Any  # the evaluation's aux, leading axis E (None if none)
+    genomes: jnp.ndarray  # (M, G)
+    sigma: jnp.ndarray  # (M, G)
+    fitness: jnp.ndarray  # (M,)
 
 
 @pytree
 class GAState:
-    """Population to evaluate, its step multipliers, the elites, the PRNG key, the generation, the hall of fame."""
+    """The pool to breed from, the elites, the children asked for, the generation, the hall of fame."""
 
-    population: jnp.ndarray  # (N - E, G) float32, within bounds
-    sigma: jnp.ndarray  # (N - E, G) self-adaptive step multipliers (all 1 when self-adaptation is off)
-    elites: Elites
-    key: jnp.ndarray  # (2,) uint32 raw PRNG key
-    generation: jnp.ndarray  # int32: generations evaluated so far
+    pool: Scored  # (N, G): the last pool told, parents of the next children
+    elites: Scored  # (E, G): the E best of it, kept into the next pool
+    start: jnp.ndarray  # (N - E, G): generation 0's genomes to evaluate
+    sigma: jnp.ndarray  # (N - E, G): the step multipliers of the children last asked for
+    generation: jnp.ndarray  # int32: generations told so far
     hall_of_fame: HallOfFame
 
     @property
     def size(self) -> int:
         """N: the pool, elites included."""
-        return self.population.shape[-2] + self.elites.genomes.shape[-2]
+        return self.pool.genomes.shape[-2]
 
 
-def new_state(key: jax.Array, population: jnp.ndarray, elitism: int, hall_of_fame: int, info: Any) -> GAState:
-    """Generation 0 from an (N, G) population: its first N - E genomes are evaluated first, its last E
-    wait as elites not yet evaluated (fitness -inf, so never preferred: a start genome seeded at row 0,
-    as `Encoder.around` puts it, is among those evaluated). `info` is
-    (terms, aux) of one individual as shapes (`jax.ShapeDtypeStruct`s), for the elites' slots."""
+def new_state(population: jnp.ndarray, elitism: int, hall_of_fame: int) -> GAState:
+    """Generation 0 from an (N, G) population: its first N - E genomes are asked for first, its
+    last E wait as elites not yet evaluated (fitness -inf, so never preferred: a start genome
+    seeded at row 0, as `Encoder.around` puts it, is among those evaluated)."""
     population = jnp.asarray(population, jnp.float32)
-    g = population.shape[-1]
-    first, last = population[: population.shape[0] - elitism], population[population.shape[0] - elitism :]
-    terms, aux = jax.tree_util.tree_map(lambda s: jnp.zeros((elitism, *s.shape), s.dtype), info)
+    n, g = population.shape
+    first, last = population[: n - elitism], population[n - elitism :]
     return GAState(
-        population=first,
+        pool=Scored(population, jnp.ones_like(population), jnp.full((n,), -jnp.inf, jnp.float32)),
+        elites=Scored(last, jnp.ones_like(last), jnp.full((elitism,), -jnp.inf, jnp.float32)),
+        start=first,
         sigma=jnp.ones_like(first),
-        elites=Elites(
-            genomes=last,
-            sigma=jnp.ones_like(last),
-            fitness=jnp.full((elitism,), -jnp.inf, jnp.float32),
-            terms=terms,
-            aux=aux,
-        ),
-        key=jnp.asarray(key, jnp.uint32),
         generation=jnp.int32(0),
         hall_of_fame=HallOfFame(
             genomes=jnp.zeros((hall_of_fame, g), jnp.float32),
             fitness=jnp.full((hall_of_fame,), -jnp.inf, jnp.float32),
         ),
     )
+
+
+def stack(states: list[GAState]) -> GAState:
+    """States of one structure along a new leading (member) axis."""
+    return jax.tree_util.tree_map(lambda *a: jnp.stack(a), *states)

@@ -1,8 +1,6 @@
-"""One generation's statistics: fitness, the champion and its terms, diversity, genes on a bound."""
+"""One generation's statistics: fitness, the champion, diversity, genes on a bound."""
 
 from __future__ import annotations
-
-from typing import Any
 
 import jax.numpy as jnp
 
@@ -11,7 +9,7 @@ from mjx_biped.struct import pytree
 
 @pytree
 class GenerationStats:
-    """One generation's pool statistics and its champion (stacked over a scan)."""
+    """One generation's pool statistics and its champion, as `tell` gives them (stacked over a scan)."""
 
     generation: jnp.ndarray  # int32, 0 = the initial population
     best: jnp.ndarray  # max fitness of the pool (-inf if none finite)
@@ -24,10 +22,8 @@ class GenerationStats:
     on_bound: jnp.ndarray  # share of the pool's genes (individual x gene) sitting on a bound
     evaluated: jnp.ndarray  # int32: genomes evaluated this generation (elites are not)
     champion: jnp.ndarray  # (G,) the generation's best genome
-    terms_champion: dict  # {term: ()} the champion's terms
-    terms_mean: dict  # {term: ()} pool mean / std over finite values
-    terms_std: dict
-    aux: Any  # the champion's slice of the evaluation's aux (None if none)
+    champion_index: jnp.ndarray  # int32: its index in the pool (elites first, then the children told)
+    elite_index: jnp.ndarray  # (E,) int32: the pool indices kept as the next elites, best first
 
 
 def tree_sum(x: jnp.ndarray, axis: int = 0) -> jnp.ndarray:

@@ -1,4 +1,4 @@
-"""Making children: uniform and BLX-alpha crossover, Gaussian mutation, bounds.
+"""Making children: crossover (a registered operator), Gaussian mutation, self-adaptation, bounds.
 
 All functions are pure JAX over (M, G) batches of parents; kinds come from the static
 `Structure`, rates from the traced `Params`. Step sizes are per gene: `scale` (G,) is the
@@ -12,21 +12,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from mjx_biped.ga.params import Params, Structure
-
-
-def uniform(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """Each gene from parent a or b with probability 1/2; returns (child, from_a mask)."""
-    from_a = jax.random.bernoulli(key, 0.5, a.shape)
-    return jnp.where(from_a, a, b), from_a
-
-
-def blx(key: jax.Array, a: jnp.ndarray, b: jnp.ndarray, alpha: jnp.ndarray) -> jnp.ndarray:
-    """BLX-alpha: each gene uniform in [min - alpha d, max + alpha d], d = |a - b|."""
-    lo, hi = jnp.minimum(a, b), jnp.maximum(a, b)
-    d = hi - lo
-    u = jax.random.uniform(key, a.shape, a.dtype)
-    return lo - alpha * d + u * (1 + 2 * alpha) * d
+from mjx_biped.ga import operators
 
 
 def crossover(
@@ -35,28 +21,20 @@ def crossover(
     b: jnp.ndarray,
     sa: jnp.ndarray,
     sb: jnp.ndarray,
-    structure: Structure,
-    params: Params,
+    structure,
+    params,
 ) -> tuple[jnp.ndarray, jnp.ndarray]:
-    """(children, their step multipliers): a crossover with probability crossover_rate, else a copy of a.
-
-    Uniform children take each gene's multiplier from the parent that gave the gene; BLX
-    children take the geometric mean of the parents' multipliers.
-    """
+    """(children, their step multipliers): by the structure's registered crossover (`ga.operators`) with
+    probability crossover_rate, else a copy of a ("none": always a copy)."""
     if structure.crossover == "none":
         return a, sa
     k_do, k_x = jax.random.split(key)
     do = jax.random.bernoulli(k_do, params.crossover_rate, a.shape[:1])[:, None]
-    if structure.crossover == "uniform":
-        child, from_a = uniform(k_x, a, b)
-        s = jnp.where(from_a, sa, sb)
-    else:
-        child = blx(k_x, a, b, params.blx_alpha)
-        s = jnp.sqrt(sa * sb)
+    child, s = operators.crossovers()[structure.crossover](k_x, a, b, sa, sb, params)
     return jnp.where(do, child, a), jnp.where(do, s, sa)
 
 
-def adapt(key: jax.Array, sigma: jnp.ndarray, structure: Structure, params: Params) -> jnp.ndarray:
+def adapt(key: jax.Array, sigma: jnp.ndarray, structure, params) -> jnp.ndarray:
     """Log-normal self-adaptation of step multipliers (M, G), kept within [sigma_min, sigma_max]."""
     if not structure.self_adaptive:
         return sigma
@@ -67,7 +45,7 @@ def adapt(key: jax.Array, sigma: jnp.ndarray, structure: Structure, params: Para
     return jnp.clip(sigma * step, params.sigma_min, params.sigma_max)
 
 
-def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, params: Params) -> jnp.ndarray:
+def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, params) -> jnp.ndarray:
     """Each gene, with probability mutation_rate, plus N(0, (sigma x scale x mutation_scale)^2)."""
     k_which, k_step = jax.random.split(key)
     which = jax.random.bernoulli(k_which, params.mutation_rate, x.shape)

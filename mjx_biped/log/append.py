@@ -14,7 +14,7 @@ from mcap.writer import Writer
 from mjx_biped.errors import LogError
 from mjx_biped.log import layout
 from mjx_biped.log.reader import RunLog
-from mjx_biped.log.spec_io import loads
+from mjx_biped.problem.spec_io import loads
 
 
 def check_resumable(prev: RunLog, path: Path, spec_json: str, mjcf: str, record_every: int, lanes: int) -> None:

@@ -21,8 +21,8 @@ import numpy as np
 from mjx_biped.errors import LogError
 from mjx_biped.log import foxglove, layout
 from mjx_biped.log.poses import link_poses
-from mjx_biped.log.spec_io import jsonable
 from mjx_biped.problem.champion import RunSpec
+from mjx_biped.problem.spec_io import jsonable
 from mjx_biped.sim import gait_metrics as gait
 from mjx_biped.sim.coords import SEED_NAMES
 from mjx_biped.sim.episode import Metrics, Trajectory

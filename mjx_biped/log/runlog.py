@@ -17,8 +17,8 @@ from mjx_biped.log import layout
 from mjx_biped.log import mcap_records as mr
 from mjx_biped.log.frames import decode_trajectory
 from mjx_biped.log.schema_check import errors as schema_errors
-from mjx_biped.log.spec_io import loads, spec_from_dict
 from mjx_biped.problem.champion import RunSpec
+from mjx_biped.problem.spec_io import loads, spec_from_dict
 
 
 @dataclasses.dataclass(frozen=True)

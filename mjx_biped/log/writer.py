@@ -39,10 +39,10 @@ from mjx_biped.errors import LogError
 from mjx_biped.log import embedded, frames, layout, wire
 from mjx_biped.log.append import check_resumable, copy_generations
 from mjx_biped.log.reader import RunLog, read_log
-from mjx_biped.log.resim import Resim, Resimulator, controller_json
-from mjx_biped.log.spec_io import dumps, jsonable, number, spec_to_dict
 from mjx_biped.problem.champion import ChampionRecord, GenerationSink, RunSpec
 from mjx_biped.problem.reproduce import reproduces
+from mjx_biped.problem.resimulate import Resim, Resimulator, controller_json
+from mjx_biped.problem.spec_io import dumps, jsonable, number, spec_to_dict
 from mjx_biped.provenance import BITS_PREFIX, bits, code_digest, package_versions
 from mjx_biped.sim import model
 from mjx_biped.sim.episode import Metrics

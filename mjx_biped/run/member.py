@@ -20,11 +20,11 @@ from mjx_biped import provenance
 from mjx_biped.ga.engine import Engine
 from mjx_biped.ga.state import GAState
 from mjx_biped.ga.stats import GenerationStats
-from mjx_biped.log.resim import Resimulator, controller_json
 from mjx_biped.problem.champion import GenerationSink
 from mjx_biped.problem.experiment import Experiment
 from mjx_biped.problem.history import History
 from mjx_biped.problem.reproduce import check_chunk, tolerance
+from mjx_biped.problem.resimulate import Resimulator, controller_json
 from mjx_biped.run import checkpoint
 from mjx_biped.run import resume as resume_checks
 from mjx_biped.run.folder import RunDir

@@ -14,11 +14,11 @@ import numpy as np
 
 import mjx_biped
 from mjx_biped.ga.stats import GenerationStats
-from mjx_biped.log.resim import Resim
 from mjx_biped.problem.champion import ChampionRecord
 from mjx_biped.problem.experiment import Experiment
 from mjx_biped.problem.history import History
 from mjx_biped.problem.reproduce import ABS_TOL, REL_TOL
+from mjx_biped.problem.resimulate import Resim
 from mjx_biped.run.folder import RunDir, jsonable
 from mjx_biped.sim.episode import Metrics
 

@@ -23,8 +23,8 @@ _RESIMULATORS: dict = {}  # in a worker: (spec JSON, MJCF, record_every) -> its 
 
 def _resim_many(spec_json: str, mjcf: str, record_every: int, controllers: list[dict]) -> list[Resim]:
     from mjx_biped.log import layout
-    from mjx_biped.log.resim import Resimulator
-    from mjx_biped.log.spec_io import loads, spec_from_dict
+    from mjx_biped.problem.resimulate import Resimulator
+    from mjx_biped.problem.spec_io import loads, spec_from_dict
 
     key = (spec_json, mjcf, record_every)
     if key not in _RESIMULATORS:

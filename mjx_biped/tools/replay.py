@@ -23,10 +23,10 @@ import numpy as np
 from mjx_biped.errors import BipedError, LogError
 from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
-from mjx_biped.log.spec_io import controller_from_dict, number
 from mjx_biped.problem import evaluate
 from mjx_biped.problem.champion import RunSpec
 from mjx_biped.problem.reproduce import ABS_TOL, REL_TOL, reproduces, tolerance
+from mjx_biped.problem.spec_io import controller_from_dict, number
 from mjx_biped.provenance import bits, code_digest, differences, package_versions, recorded_bits
 from mjx_biped.sim import model, native
 from mjx_biped.sim.controllers import Controller

@@ -17,8 +17,9 @@ import jax
 import numpy as np
 
 from mjx_biped.errors import LogError
-from mjx_biped.log import layout
-from mjx_biped.log.spec_io import (
+from mjx_biped.problem import evaluate
+from mjx_biped.problem.champion import Resim, RunSpec
+from mjx_biped.problem.spec_io import (
     controller_from_dict,
     controller_to_dict,
     dumps,
@@ -27,8 +28,6 @@ from mjx_biped.log.spec_io import (
     spec_from_dict,
     spec_to_dict,
 )
-from mjx_biped.problem import evaluate
-from mjx_biped.problem.champion import Resim, RunSpec
 from mjx_biped.sim import model
 from mjx_biped.sim.controllers import Controller
 
@@ -46,7 +45,7 @@ class Resimulator:
             raise LogError(f"record_every: must be >= 1, got {record_every}")
         spec_json = dumps(spec_to_dict(spec))
         self.spec_json, self.mjcf = spec_json, mjcf  # what a worker process rebuilds it from (resim_pool)
-        self.spec = spec_from_dict(loads(spec_json, layout.SPEC))  # simulate what a log holds
+        self.spec = spec_from_dict(loads(spec_json, "run spec"))  # simulate what a log holds
         try:
             self.device = jax.devices(device)[0]
         except RuntimeError:
