@@ -13,7 +13,6 @@ from mjx_biped.log import LOG_NAME, ChampionLogger
 from mjx_biped.problem import experiment
 from mjx_biped.problem.champion import GenerationSink
 from mjx_biped.run import checkpoint
-from mjx_biped.run import resume as resume_checks
 from mjx_biped.run.folder import RunDir
 from mjx_biped.run.loop import run_evolution
 from mjx_biped.run.progress import Progress, duration
@@ -64,7 +63,7 @@ def command(args: argparse.Namespace, resume: bool | None = None) -> str:
     return " ".join(parts + ([f"--out {args.out}"] if args.out else []))
 
 
-def _occupied(run_dir: RunDir, exp: experiment.Experiment, args: argparse.Namespace) -> str:
+def _occupied(run_dir: RunDir, exp, args: argparse.Namespace) -> str:
     """Why a plain run refuses the directory, and the commands that get out."""
     same = run_dir.config_text() == exp.toml()
     way_out = "replace it: add --overwrite; or write elsewhere: --out DIR"
@@ -85,13 +84,14 @@ def _span(gens: list[int], most: int = 8) -> str:
 
 def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     exp = experiment.load(args.experiment, args.overrides)
+    settings, problem = exp.settings(), exp.problem()
     out = args.out or f"{DEFAULT_ROOT}/{exp.name}"
     progress = Progress(exp.generations, quiet=args.quiet)
     if args.scene_scenarios < 0:
         raise ConfigError(f"--scene-scenarios: must be >= 0, got {args.scene_scenarios}")
     run_dir = RunDir(out)
     if not (args.resume or args.overwrite) and run_dir.holds_run():
-        if run_dir.finished(exp.toml(), resume_checks.digest(exp)):
+        if run_dir.finished(settings.toml, problem.code_digest()):
             # same resolved config, seed, code and setting: a rerun would write the same bits again
             print(f"{out} already holds this run, complete (same config, code and setting): results in "
                   f"{out}/summary.json, champion.json, history.csv; --overwrite runs it again, --out DIR writes "
@@ -101,20 +101,18 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     resumes = run_dir.plan(args.resume, args.overwrite)
     if args.resume and not resumes:
         progress.message(f"--resume: {out} holds no checkpoint (stopped before its first generation): starting afresh")
-    if not args.no_mcap:
+    if not args.no_mcap and problem.timestep is not None:
         # the champion of every generation, with its re-simulated trajectory, in one crash-safe MCAP
         logger = ChampionLogger(
             Path(out) / LOG_NAME,
-            record_dt=exp.log.record_every * exp.biped.timestep,
+            record_dt=settings.log.record_every * problem.timestep,
             scene_scenarios=args.scene_scenarios,
             overwrite=args.overwrite,
             resume=resumes,
         )
         sinks = [logger, *sinks]
     progress.message(
-        f"{exp.name}: {exp.encoder.name} genome ({exp.encoder.size} genes), {exp.objective.fitness.name} fitness, "
-        f"population {exp.population}, {exp.generations} generations, {exp.scenarios.force.shape[0]} scenario(s) "
-        f"of {exp.objective.episode.duration:g} s -> {out}"
+        f"{exp.name}: {problem.headline()}, population {exp.population}, {exp.generations} generations -> {out}"
     )
     try:
         result = run_evolution(

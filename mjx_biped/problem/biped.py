@@ -1,10 +1,11 @@
-"""The biped problem for the GA: decode each genome, score it in MJX under every scenario.
+"""The biped problem for the run loop: decode each genome, score it in MJX under every scenario.
 
-The GA engine is generic; this is what it evaluates. The evaluation context is
-`(biped, scenarios, weights)`: the model's arrays, the push scenarios and the fitness
-weights, passed into the jitted generation as traced arguments, so experiments that differ
-only in their values (and a sweep over them) share one compiled program. What stays static
-is `ProblemKey`: the encoder, the episode, the fitness by name, the aggregate.
+The evaluation context is `(biped, scenarios, weights)`: the model's arrays, the push scenarios
+and the fitness weights, passed into the jitted generation as traced arguments, so experiments
+that differ only in their values (and a sweep over them) share one compiled program. What stays
+static is `ProblemKey` (the encoder, the episode, the fitness by name, the aggregate), the model
+config and the scenarios' shape. Each generation's champion is re-simulated alone on the CPU
+(`problem.resimulate`): what the logs hold and `mjx-biped replay` reproduces.
 """
 
 from __future__ import annotations
@@ -12,20 +13,26 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+from collections.abc import Hashable
+from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
-from genomes.base import Encoder
-from mjx_biped.ga.engine import EvaluateFn
+from mjx_biped import provenance
+from mjx_biped.problem.champion import RunSpec
 from mjx_biped.problem.evaluate import Objective, score, scored
+from mjx_biped.problem.protocol import Problem, RunSettings
+from mjx_biped.problem.resimulate import Resimulator
+from mjx_biped.problem.spec_io import loads, spec_from_dict
+from mjx_biped.sim import model
 from mjx_biped.sim.coords import STATE_NAMES
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode import Metrics
 from mjx_biped.sim.episode_types import initial_metrics
-from mjx_biped.sim.model import Biped
 
-Context = tuple[Biped, Push, dict[str, jnp.ndarray]]
+Context = tuple[model.Biped, Push, dict[str, jnp.ndarray]]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,13 +47,8 @@ class ProblemKey:
 
     @classmethod
     def of(cls, encoder: str, encoder_options: dict, objective: Objective) -> ProblemKey:
-        return cls(
-            encoder,
-            json.dumps(encoder_options, sort_keys=True),
-            objective.episode,
-            objective.fitness.name,
-            objective.aggregate,
-        )
+        return cls(encoder, json.dumps(encoder_options, sort_keys=True), objective.episode, objective.fitness.name,
+                   objective.aggregate)  # fmt: skip
 
 
 def weights_of(objective: Objective) -> dict[str, jnp.ndarray]:
@@ -61,22 +63,92 @@ def with_weights(objective: Objective, weights: dict) -> Objective:
     return dataclasses.replace(objective, fitness=fit)
 
 
-def biped_evaluate(encoder: Encoder, objective: Objective) -> EvaluateFn:
-    """evaluate((biped, scenarios, weights), genomes) -> (fitness (M,), terms, metrics (M, E))."""
-    decode = jax.vmap(encoder.decode)
+class BipedProblem(Problem):
+    """An experiment's biped problem (`Experiment.problem()`)."""
 
-    def evaluate(context: Context, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Metrics]:
+    def __init__(self, exp: Any):  # a problem.experiment.Experiment (which builds it: `Experiment.problem()`)
+        self.exp, self.encoder, self.objective = exp, exp.encoder, exp.objective
+        self.name, self.timestep = exp.name, exp.biped.timestep
+        self._decode = jax.vmap(exp.encoder.decode)
+        self.steps_per_genome = int(exp.scenarios.force.shape[0]) * exp.objective.episode.n_steps(exp.biped.timestep)
+
+    @property
+    def gene_names(self) -> tuple[str, ...]:
+        return tuple(self.encoder.gene_names)
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.encoder.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.encoder.upper
+
+    def sigma(self) -> np.ndarray:
+        return self.encoder.sigma()
+
+    def program_key(self) -> Hashable:
+        e = self.exp
+        return (ProblemKey.of(self.encoder.name, e.encoder_options, self.objective), e.biped,
+                tuple(e.scenarios.force.shape))  # fmt: skip
+
+    def context(self) -> Context:
+        return (model.load(self.exp.biped), self.exp.scenarios, weights_of(self.objective))
+
+    def evaluate(self, context: Context, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Metrics]:
+        """(fitness (M,), terms, metrics (M, E)) of M genomes under every scenario."""
         biped, scenarios, weights = context
-        return score(biped, decode(genomes), scenarios, with_weights(objective, weights))
+        return score(biped, self._decode(genomes), scenarios, with_weights(self.objective, weights))
 
-    def output_shapes(context: Context, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Metrics]:
-        """What `evaluate` returns, for `jax.eval_shape` only: the fitness of episodes' starting metrics,
-        with no simulation traced (the engine sizes the elites' slots with it)."""
+    def evaluation_shapes(self, context: Context) -> tuple[dict, Any]:
+        """(terms, metrics (E,)) of one genome, from the episodes' starting metrics: no simulation traced."""
         _, scenarios, weights = context
-        shape = (genomes.shape[0], scenarios.force.shape[0])
-        start = initial_metrics(jnp.bool_(True), objective.episode.duration, jnp.zeros(2), jnp.zeros(len(STATE_NAMES)))
-        metrics = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, shape + jnp.shape(a)), start)
-        return (*scored(metrics, with_weights(objective, weights)), metrics)
+        shape = (1, scenarios.force.shape[0])
+        start = initial_metrics(jnp.bool_(True), self.objective.episode.duration, jnp.zeros(2),
+                                jnp.zeros(len(STATE_NAMES)))  # fmt: skip
 
-    evaluate.output_shapes = output_shapes
-    return evaluate
+        def shapes():
+            metrics = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, shape + jnp.shape(a)), start)
+            return scored(metrics, with_weights(self.objective, weights))[1], metrics
+
+        out = jax.eval_shape(shapes)
+        return jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype), out)
+
+    def initial_population(self, key: jax.Array, n: int) -> jnp.ndarray:
+        if n != self.exp.population:
+            raise ValueError(f"the experiment's population is {self.exp.population}, not {n}")
+        return self.exp.initial_population(key)
+
+    def decode(self, genome: np.ndarray) -> Any:
+        """The genome's controller, numpy leaves."""
+        ctrl = self.encoder.decode(jnp.asarray(genome, jnp.float32))
+        return jax.tree_util.tree_map(np.asarray, ctrl)
+
+    def resimulator(self, record_every: int) -> Resimulator:
+        return Resimulator(self.exp.spec(), model.mjcf(self.exp.biped), record_every)
+
+    @staticmethod
+    def from_recipe(recipe: tuple[str, str, int]) -> Resimulator:
+        spec_json, mjcf, record_every = recipe
+        return Resimulator(spec_from_dict(loads(spec_json, "run spec")), mjcf, record_every)
+
+    def headline(self) -> str:
+        e = self.exp
+        return (f"{self.encoder.name} genome ({self.size} genes), {self.objective.fitness.name} fitness, "
+                f"{e.scenarios.force.shape[0]} scenario(s) of {self.objective.episode.duration:g} s")  # fmt: skip
+
+    def title(self) -> str:
+        return f"{self.objective.fitness.name}, {self.encoder.name} genome"
+
+    def summary_info(self) -> dict:
+        return {"scenarios": int(self.exp.scenarios.force.shape[0])}
+
+    def champion_info(self) -> dict:
+        return {"encoder": self.encoder.name, "encoder_options": self.exp.encoder_options,
+                "gene_names": list(self.gene_names)}  # fmt: skip
+
+    def describe(self, settings: RunSettings) -> tuple[RunSpec, str, str]:
+        return self.exp.spec(), model.mjcf(self.exp.biped), settings.toml
+
+    def code_digest(self) -> str:
+        return provenance.code_digest(type(self.objective.fitness).__module__)

@@ -7,21 +7,10 @@ import dataclasses
 import numpy as np
 
 from mjx_biped.problem.evaluate import Objective
+from mjx_biped.problem.protocol import Resim
 from mjx_biped.sim.controllers import Controller
 from mjx_biped.sim.disturbance import Push
-from mjx_biped.sim.episode import Metrics, Trajectory
 from mjx_biped.sim.model import BipedConfig
-
-
-@dataclasses.dataclass(frozen=True)
-class Resim:
-    """One champion's episodes, re-simulated alone (host numpy values): `log.resim.Resimulator` makes them."""
-
-    fitness: float  # aggregate over scenarios
-    terms: dict[str, float]  # every fitness term, mean over scenarios
-    metrics: Metrics  # (E, ...) leaves
-    trajectory: Trajectory  # (E, F, ...) leaves
-    program: str  # which Resimulator (spec, MJCF, record_every, device) produced it
 
 
 @dataclasses.dataclass(frozen=True)

@@ -34,8 +34,11 @@ import fitness.base as fitness_registry
 import genomes.base as genome_registry
 from mjx_biped.errors import BipedError, ConfigError
 from mjx_biped.ga.options import GAOptions
+from mjx_biped.problem.biped import BipedProblem
 from mjx_biped.problem.champion import RunSpec
 from mjx_biped.problem.evaluate import AGGREGATES, Objective
+from mjx_biped.problem.protocol import LogOptions, RunSettings
+from mjx_biped.problem.toml_text import to_toml
 from mjx_biped.sim import controllers, disturbance
 from mjx_biped.sim.episode import EpisodeConfig
 from mjx_biped.sim.model import BipedConfig
@@ -198,14 +201,6 @@ def _encoder_options(name: str, options: dict) -> tuple[Any, dict]:
 
 
 @dataclasses.dataclass(frozen=True)
-class LogOptions:
-    interval: int
-    checkpoint_every: int
-    keep_checkpoints: int
-    record_every: int
-
-
-@dataclasses.dataclass(frozen=True)
 class Experiment:
     """A validated experiment: every object a run needs, and the resolved config it came from."""
 
@@ -232,6 +227,15 @@ class Experiment:
         """A hash of everything that shapes the results except run.generations and [log] (resume may change those)."""
         cfg = {**self.config, "run": {**self.config["run"], "generations": 0}, "log": {}}
         return hashlib.sha256(to_toml(cfg).encode()).hexdigest()
+
+    def settings(self) -> RunSettings:
+        """What the run loop reads of this experiment besides its problem."""
+        return RunSettings(self.name, self.seed, self.generations, self.population, self.ga, self.log,
+                           self.fingerprint(), self.toml())  # fmt: skip
+
+    def problem(self) -> BipedProblem:
+        """The biped problem the run loop optimises (`problem.biped`)."""
+        return BipedProblem(self)
 
     def spec(self) -> RunSpec:
         return RunSpec(
@@ -330,7 +334,16 @@ def apply_overrides(raw: dict, overrides: Sequence[tuple[list[str], Any]]) -> di
 
 
 def resolve(raw: dict, name: str = "experiment") -> Experiment:
-    """Validate a raw config dict and build the experiment; `name` is the default run.name."""
+    """Validate a raw config dict and build the experiment; `name` is the default run.name. A file
+    with `problem = "toy"` is a toy experiment (`problem.toy`); the default is the biped."""
+    kind = raw.get("problem", "biped")
+    if kind == "toy":
+        from mjx_biped.problem import toy
+
+        return toy.resolve(raw, name)
+    if kind != "biped":
+        raise ConfigError(f"problem: {kind!r}; valid: biped, toy")
+    raw = {k: v for k, v in raw.items() if k != "problem"}
     raw = {**raw, "run": {"name": name, **raw.get("run", {})}} if isinstance(raw.get("run", {}), dict) else raw
     cfg = _validate(raw)
     options = cfg.pop("genome_options")
@@ -397,36 +410,6 @@ def load(path: str | Path, overrides: Sequence[str] = ()) -> Experiment:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: damaged TOML: {e}") from None
     exp = resolve(apply_overrides(raw, parse_overrides(overrides)), name=p.stem)
-    for w in warnings_for(exp):
+    for w in warnings_for(exp) if isinstance(exp, Experiment) else []:
         print(f"warning: {w}", file=sys.stderr)
     return exp
-
-
-def _value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
-    raise ConfigError(f"config value {v!r}: not representable in TOML")
-
-
-def _key(k: str) -> str:
-    return k if re.match(r"^[A-Za-z0-9_-]+$", k) else json.dumps(k)
-
-
-def to_toml(cfg: dict) -> str:
-    """A config dict of tables as TOML text (round-trips through tomllib)."""
-    lines = []
-    for table, keys in cfg.items():
-        lines.append(f"[{table}]")
-        lines += [f"{_key(k)} = {_value(v)}" for k, v in keys.items()]
-        lines.append("")
-    return "\n".join(lines)

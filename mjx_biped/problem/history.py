@@ -1,25 +1,42 @@
 """A run's per-generation history on the host: named columns plus each generation's champion genome.
 
-Built from the stacked `GenerationStats` of each compiled chunk; the same columns go to
+Built from the stacked `GenerationRecord`s of each compiled chunk; the same columns go to
 history.csv, to checkpoints (so a resumed run has the whole history) and to the sinks.
 Timing columns (`steps_per_s`, `wall_s`) are host wall-clock; all others are deterministic.
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mjx_biped.ga.stats import GenerationStats
 from mjx_biped.problem.reproduce import Reproduction
+from mjx_biped.struct import pytree
 
 TIMING = ("steps_per_s", "wall_s")
 
 
-def stats_columns(stats: GenerationStats, reproduction: Reproduction | None = None) -> dict[str, np.ndarray]:
+@pytree
+class GenerationRecord:
+    """One generation as the run loop records it (stacked over a chunk): the GA's statistics, and the
+    problem's evaluation of the pool (the elites' kept, the children's new): its champion's terms, each
+    term's mean and sd over the pool, the champion's aux (None if the problem gives none)."""
+
+    ga: GenerationStats
+    terms_champion: dict
+    terms_mean: dict
+    terms_std: dict
+    aux: Any
+
+
+def stats_columns(record: GenerationRecord, reproduction: Reproduction | None = None) -> dict[str, np.ndarray]:
     """The deterministic columns of k stacked generations (host numpy, each (k,)).
 
     With the champions' `reproduction`: `fitness_resim`, `reproduces` (0/1) and every
     `<term>_resim`, and `best_ever` is the host hall of fame's (re-simulated, reproducing)."""
+    stats = record.ga
     cols = {
         "generation": np.asarray(stats.generation, np.int64),
         "fitness_best": np.asarray(stats.best, np.float64),
@@ -36,12 +53,12 @@ def stats_columns(stats: GenerationStats, reproduction: Reproduction | None = No
     cols["diversity"] = np.asarray(stats.diversity, np.float64)
     cols["on_bound"] = np.asarray(stats.on_bound, np.float64)
     cols["evaluated"] = np.asarray(stats.evaluated, np.int64)
-    for name in stats.terms_champion:
-        cols[f"{name}_champion"] = np.asarray(stats.terms_champion[name], np.float64)
+    for name in record.terms_champion:
+        cols[f"{name}_champion"] = np.asarray(record.terms_champion[name], np.float64)
         if reproduction is not None:
             cols[f"{name}_resim"] = np.asarray(reproduction.terms[name], np.float64)
-        cols[f"{name}_mean"] = np.asarray(stats.terms_mean[name], np.float64)
-        cols[f"{name}_std"] = np.asarray(stats.terms_std[name], np.float64)
+        cols[f"{name}_mean"] = np.asarray(record.terms_mean[name], np.float64)
+        cols[f"{name}_std"] = np.asarray(record.terms_std[name], np.float64)
     return cols
 
 
@@ -56,14 +73,14 @@ class History:
         return 0 if self.champions is None else self.champions.shape[0]
 
     def extend(
-        self, stats: GenerationStats, steps_per_s: float, wall_s: np.ndarray, reproduction: Reproduction | None = None
+        self, record: GenerationRecord, steps_per_s: float, wall_s: np.ndarray, reproduction: Reproduction | None = None
     ) -> dict[str, np.ndarray]:
         """Append k generations (and their champions' reproduction checks); returns their columns."""
-        cols = stats_columns(stats, reproduction)
+        cols = stats_columns(record, reproduction)
         k = cols["generation"].shape[0]
         cols["steps_per_s"] = np.full(k, steps_per_s, np.float64)
         cols["wall_s"] = np.asarray(wall_s, np.float64)
-        champions = np.asarray(stats.champion)
+        champions = np.asarray(record.ga.champion)
         if self.champions is not None and set(cols) != set(self.columns):
             raise ValueError(f"history columns differ: {sorted(set(cols) ^ set(self.columns))}")
         if self.champions is None:

@@ -44,7 +44,8 @@ class Resimulator:
         if record_every < 1:
             raise LogError(f"record_every: must be >= 1, got {record_every}")
         spec_json = dumps(spec_to_dict(spec))
-        self.spec_json, self.mjcf = spec_json, mjcf  # what a worker process rebuilds it from (resim_pool)
+        self.spec_json, self.mjcf = spec_json, mjcf
+        self.recipe = (spec_json, mjcf, int(record_every))  # what a worker process rebuilds it from
         self.spec = spec_from_dict(loads(spec_json, "run spec"))  # simulate what a log holds
         try:
             self.device = jax.devices(device)[0]

@@ -1,4 +1,4 @@
-"""GA checkpoints: the whole GA state, the history so far and JSON metadata in one `.npz`.
+"""Checkpoints: a run's whole state (`run.generation.RunState`), the history so far and JSON metadata in one `.npz`.
 
 No pickle: arrays only (`allow_pickle=False`), the metadata is UTF-8 JSON stored as a
 uint8 array. Written to a temp file and renamed, so a checkpoint is whole or absent.
@@ -23,10 +23,9 @@ import jax
 import numpy as np
 
 from mjx_biped.errors import LogError
-from mjx_biped.ga.state import GAState
 from mjx_biped.problem.history import TIMING
 
-FORMAT = "mjx-biped-ga-checkpoint/2"  # 2: elites kept apart with their evaluation
+FORMAT = "mjx-biped-ga-checkpoint/3"  # 3: the run state (GA state, key, elites' evaluations) of run.generation
 NAME_RE = re.compile(r"^gen_(\d{6,})\.npz$")
 # what `run_evolution` keeps in a checkpoint's meta (and reads back on resume), with its JSON types
 META: dict[str, type | tuple[type, ...]] = {"generation": int, "fingerprint": str, "wall_s": (int, float), "name": str}
@@ -46,7 +45,7 @@ HISTORY_COLUMNS = (
 )
 
 
-def _leaves(state: GAState) -> list[tuple[str, Any]]:
+def _leaves(state: Any) -> list[tuple[str, Any]]:
     flat, _ = jax.tree_util.tree_flatten_with_path(state)
     return [("state" + jax.tree_util.keystr(path), leaf) for path, leaf in flat]
 
@@ -55,7 +54,7 @@ def path_for(directory: Path, generation: int) -> Path:
     return Path(directory) / f"gen_{generation:06d}.npz"
 
 
-def save(path: str | os.PathLike, state: GAState, history: dict[str, np.ndarray], meta: dict) -> Path:
+def save(path: str | os.PathLike, state: Any, history: dict[str, np.ndarray], meta: dict) -> Path:
     """Write state + history columns + metadata atomically; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -77,7 +76,7 @@ def save(path: str | os.PathLike, state: GAState, history: dict[str, np.ndarray]
     return path
 
 
-def load(path: str | os.PathLike, template: GAState) -> tuple[GAState, dict[str, np.ndarray], dict]:
+def load(path: str | os.PathLike, template: Any) -> tuple[Any, dict[str, np.ndarray], dict]:
     """(state, history, meta) from a checkpoint; `template` gives the expected structure and shapes.
     The meta must hold `META` and the history what `run_evolution` saves: columns (g,), champions (g, G)."""
     path = Path(path)
@@ -101,24 +100,21 @@ def load(path: str | os.PathLike, template: GAState) -> tuple[GAState, dict[str,
     if generation < 0:
         raise LogError(f"{path}: state.generation is {generation}, must be >= 0")
     _check_meta(path, meta, generation)
-    _check_history(path, history, generation, int(np.shape(template.population)[-1]))
+    _check_history(path, history, generation, int(np.shape(template.ga.pool.genomes)[-1]))
     return state, history, meta
 
 
 def peek(path: str | os.PathLike) -> tuple[dict, tuple[int, ...]]:
-    """(meta, (N, G): the pool, elites and population to evaluate) of a checkpoint, without a template:
-    what resume checks against the experiment before building or compiling anything."""
+    """(meta, (N, G): the GA's pool) of a checkpoint, without a template: what resume checks against the
+    experiment before building or compiling anything."""
     path = Path(path)
     data, meta = _read(path)
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise LogError(f"{path}: not a {FORMAT} file")
-    for name in ("state.population", "state.elites.genomes"):
-        if name not in data:
-            raise LogError(f"{path}: {name} is missing")
-    pop, elites = data["state.population"].shape, data["state.elites.genomes"].shape
-    if len(pop) != 2 or len(elites) != 2 or pop[1] != elites[1]:
-        raise LogError(f"{path}: state.population {list(pop)} and state.elites.genomes {list(elites)} do not stack")
-    return meta, (int(pop[0] + elites[0]), int(pop[1]))
+    name = "state.ga.pool.genomes"
+    if name not in data:
+        raise LogError(f"{path}: {name} is missing")
+    return meta, tuple(int(n) for n in data[name].shape)
 
 
 def _read(path: Path) -> tuple[dict[str, np.ndarray], Any]:

@@ -28,53 +28,31 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-import genomes.base as genome_registry
-from mjx_biped.ga.engine import Engine
-from mjx_biped.problem import biped as problem
+from mjx_biped.ga import GA
 from mjx_biped.problem.champion import GenerationSink
-from mjx_biped.problem.experiment import Experiment
+from mjx_biped.problem.protocol import Problem, RunSettings
 from mjx_biped.run import program_cache
+from mjx_biped.run.generation import Generations, program_key
 from mjx_biped.run.member import MemberRun, RunResult
 from mjx_biped.run.progress import Progress
 from mjx_biped.run.resim_workers import ResimPool
-from mjx_biped.sim import model
 
-_ENGINES: dict[tuple, Engine] = {}
-
-
-def program_key(exp: Experiment) -> tuple:
-    """What fixes an experiment's compiled generation: experiments with equal keys share one program
-    (and run as one group of a sweep); everything else about them is traced."""
-    return (
-        problem.ProblemKey.of(exp.encoder.name, exp.encoder_options, exp.objective),
-        exp.ga.structure(exp.population, exp.encoder.size),
-        exp.biped,
-        tuple(exp.scenarios.force.shape),
-        exp.generations,
-        exp.log.interval,
-        exp.log.checkpoint_every,
-    )
+_PROGRAMS: dict[tuple, Generations] = {}
 
 
-def engine_for(exp: Experiment) -> Engine:
-    """The experiment's engine; experiments of one program share one (and its compiled chunks)."""
-    key = program_key(exp)[:3]
-    if key not in _ENGINES:
-        enc = genome_registry.get(exp.encoder.name, **exp.encoder_options)
-        evaluate = problem.biped_evaluate(enc, exp.objective)
-        structure = exp.ga.structure(exp.population, enc.size)
-        _ENGINES[key] = Engine(structure, enc.lower, enc.upper, enc.sigma(), evaluate, host_hall_of_fame=True)
-    return _ENGINES[key]
+def generations_for(settings: RunSettings, problem: Problem) -> Generations:
+    """The run's generations program; runs of one program share it (and its compiled chunks)."""
+    key = program_key(settings, problem)[:2]
+    if key not in _PROGRAMS:
+        structure = settings.ga.structure(settings.population, problem.size)
+        ga = GA(structure, problem.lower, problem.upper, problem.sigma(), host_hall_of_fame=True)
+        _PROGRAMS[key] = Generations(ga, problem)
+    return _PROGRAMS[key]
 
 
-def clear_engines() -> None:
-    """Forget every engine and its compiled programs (a long-lived process frees their memory)."""
-    _ENGINES.clear()
-
-
-def context_for(exp: Experiment) -> problem.Context:
-    """The experiment's traced evaluation context: model arrays, push scenarios, fitness weights."""
-    return (model.load(exp.biped), exp.scenarios, problem.weights_of(exp.objective))
+def clear_programs() -> None:
+    """Forget every program and its compiled chunks (a long-lived process frees their memory)."""
+    _PROGRAMS.clear()
 
 
 def stack(trees: Sequence[Any]) -> Any:
@@ -93,10 +71,10 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
         return []
     if not batched and len(runs) != 1:
         raise ValueError("an unbatched group is one run")
-    if len({program_key(r.exp) for r in runs}) != 1 or len({r.done for r in runs}) != 1:
+    if len({r.program for r in runs}) != 1 or len({r.done for r in runs}) != 1:
         raise ValueError("a group's members must share one program and their generation")
-    engine = engine_for(runs[0].exp)
-    exp0 = runs[0].exp
+    gens = generations_for(runs[0].settings, runs[0].problem)
+    s0, p0 = runs[0].settings, runs[0].problem
     for r in runs:
         r.begin()
     if batched:
@@ -109,16 +87,15 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
 
     def compiled(n: int):
         if n not in chunk_fns:
-            e, steps = exp0.scenarios.force.shape[0], exp0.objective.episode.n_steps(exp0.biped.timestep)
             who = f"{len(runs)} runs x " if batched else ""
-            shape = f"{who}{exp0.population} genomes x {e} scenario(s) x {steps} steps"
+            shape = f"{who}{s0.population} genomes x {p0.steps_per_genome} steps each"
             runs[0].note_all(runs, f"compiling {n} generation(s) per call: {shape}")
             t0 = time.perf_counter()
             folder = program_cache.folder()
             if folder and program_cache.usable(shard, batched):
-                chunk_fns[n], _ = program_cache.compiled_chunk(engine, *args, n, folder, program_key(exp0))
+                chunk_fns[n], _ = program_cache.compiled_chunk(gens, *args, n, folder, runs[0].program)
             else:
-                chunk_fns[n] = engine.compile(*args, k=n, batched=batched)
+                chunk_fns[n] = gens.compile(*args, k=n, batched=batched)
             for r in runs:
                 r.timing["compile_s"] += time.perf_counter() - t0
         return chunk_fns[n]
@@ -126,18 +103,16 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
     started: list[MemberRun] = []
     workers = min(len(runs), os.cpu_count() or 1)
     pool = ThreadPoolExecutor(max_workers=workers)
-    left = runs[0].done < exp0.generations
+    left = runs[0].done < s0.generations
     procs = ResimPool(workers) if left and use_processes(len(runs)) else None
     try:
-        done, total = runs[0].done, exp0.generations
+        done, total = runs[0].done, s0.generations
         if done < total:
             # the host's re-simulation program compiles while the device's does (in each worker, or
             # here once per distinct objective: members that share it find it compiled)
-            distinct = (
-                list(runs) if procs else list({(r.exp.objective, r.exp.log.record_every): r for r in runs}.values())
-            )
+            distinct = list(runs) if procs else list({r.resim.program: r for r in runs}.values())
             warm = pool.submit(lambda: [w() for w in [r.warm_up(procs) for r in distinct]])
-            compiled(min(exp0.log.interval, total - done))
+            compiled(min(s0.log.interval, total - done))
             warm.result()
         for r in runs:
             r.start_sinks()
@@ -145,7 +120,7 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
         pending = None  # (chunk size, dispatch time, the chunk's outputs not yet read)
         while done < total:
             if pending is None:
-                n = min(exp0.log.interval, total - done)
+                n = min(s0.log.interval, total - done)
                 pending = (n, time.perf_counter(), compiled(n)(*args))
             n, t0, (new_state, stats) = pending
             stats = jax.device_get(stats)
@@ -154,7 +129,7 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
             # chunk now and runs it while the host re-simulates this chunk's champions
             args = (new_state, *args[1:])
             args = shard(args) if shard else args  # as compiled (a no-op where the chunk kept the placement)
-            n_next = min(exp0.log.interval, total - done - n)
+            n_next = min(s0.log.interval, total - done - n)
             pending = (n_next, time.perf_counter(), compiled(n_next)(*args)) if n_next > 0 else None
             per = [member_slice(stats, i) for i in range(len(runs))] if batched else [stats]
             # the members' champions re-simulated at once: in worker processes (`use_processes`), else threads
@@ -186,7 +161,7 @@ def use_processes(members: int) -> bool:
 
 
 def run_evolution(
-    exp: Experiment,
+    exp: Any,
     out_dir: str | Path,
     sinks: Sequence[GenerationSink] = (),
     resume: bool = False,
@@ -196,8 +171,10 @@ def run_evolution(
     allow_code_change: bool = False,
     allow_setting_change: bool = False,
 ) -> RunResult:
-    """Run (or resume) the experiment's GA, writing its run directory under `out_dir`. `resume` on a
-    directory without a checkpoint (a run stopped before its first generation) starts afresh."""
-    run = MemberRun(exp, out_dir, lambda: engine_for(exp), lambda: context_for(exp), sinks, resume, overwrite, progress,
-                    metadata, allow_code_change, allow_setting_change)  # fmt: skip
+    """Run (or resume) an experiment's GA (anything with `settings()` and `problem()`: the biped's, a
+    toy's), writing its run directory under `out_dir`. `resume` on a directory without a checkpoint (a
+    run stopped before its first generation) starts afresh."""
+    settings, problem = exp.settings(), exp.problem()
+    run = MemberRun(settings, problem, out_dir, lambda: generations_for(settings, problem), problem.context, sinks,
+                    resume, overwrite, progress, metadata, allow_code_change, allow_setting_change)  # fmt: skip
     return run_group([run], batched=False)[0]

@@ -1,8 +1,8 @@
 """One run's host side: its run directory, resume, history, re-simulated champions, sinks, checkpoints.
 
-`run_loop.run_group` advances the GA on the device and hands each member run its chunk's
-stats and state (`absorb`); everything a run writes is decided here, the same for a run
-alone (`evolve`) and a member of a sweep group.
+`run.loop.run_group` advances the generations on the device and hands each member run its chunk's
+records and state (`absorb`); everything a run writes is decided here, the same for a run alone
+(`evolve`) and a member of a sweep group, whatever its problem (`problem.protocol.Problem`).
 """
 
 from __future__ import annotations
@@ -17,27 +17,23 @@ import jax
 import numpy as np
 
 from mjx_biped import provenance
-from mjx_biped.ga.engine import Engine
-from mjx_biped.ga.state import GAState
-from mjx_biped.ga.stats import GenerationStats
 from mjx_biped.problem.champion import GenerationSink
-from mjx_biped.problem.experiment import Experiment
-from mjx_biped.problem.history import History
+from mjx_biped.problem.history import GenerationRecord, History
+from mjx_biped.problem.protocol import Problem, RunSettings
 from mjx_biped.problem.reproduce import check_chunk, tolerance
-from mjx_biped.problem.resimulate import Resimulator, controller_json
 from mjx_biped.run import checkpoint
 from mjx_biped.run import resume as resume_checks
 from mjx_biped.run.folder import RunDir
-from mjx_biped.run.outputs import champion_doc, controller_arrays, metadata, records, write_outputs
+from mjx_biped.run.generation import Generations, RunState, program_key
+from mjx_biped.run.outputs import champion_doc, metadata, records, write_outputs
 from mjx_biped.run.progress import Progress, number
 from mjx_biped.run.resim_workers import ResimPool
-from mjx_biped.sim import model
 
 
 @dataclasses.dataclass(frozen=True)
 class RunResult:
     out_dir: Path
-    state: GAState
+    state: RunState
     history: History
     champion: dict  # what champion.json holds
     summary: dict  # what summary.json holds
@@ -48,9 +44,10 @@ class MemberRun:
 
     def __init__(
         self,
-        exp: Experiment,
+        settings: RunSettings,
+        problem: Problem,
         out_dir: str | Path,
-        engine: Engine | Callable[[], Engine],
+        generations: Generations | Callable[[], Generations],
         context: Any,
         sinks: Sequence[GenerationSink] = (),
         resume: bool = False,
@@ -60,37 +57,41 @@ class MemberRun:
         allow_code_change: bool = False,
         allow_setting_change: bool = False,
     ) -> None:
-        self.exp, self.sinks = exp, list(sinks)
+        self.settings, self.problem, self.sinks = settings, problem, list(sinks)
+        self.program = program_key(settings, problem)
         self.run_dir = run_dir = RunDir(out_dir)
         resume = run_dir.plan(resume, overwrite)
-        # before any compile
-        notes = resume_checks.preflight(run_dir, exp, allow_code_change, allow_setting_change) if resume else []
+        notes = (  # before any compile
+            resume_checks.preflight(run_dir, settings, problem, allow_code_change, allow_setting_change)
+            if resume
+            else []
+        )
         run_dir.prepare(resume, overwrite)
-        self.progress = progress or Progress(exp.generations, quiet=True)
+        self.progress = progress or Progress(settings.generations, quiet=True)
         for note in notes:
             self.progress.message(note)
-        self.params = exp.ga.params(exp.encoder.size)
-        k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
+        self.params = settings.ga.params(problem.size)
+        k_init, k_ga = jax.random.split(jax.random.PRNGKey(settings.seed))
         # built only now, after the checks above (a refused resume builds nothing); a callable context too
-        engine = engine() if callable(engine) else engine
+        gens = generations() if callable(generations) else generations
         self.context = context = context() if callable(context) else context
-        self.state = engine.init(k_ga, exp.initial_population(k_init), context)
+        self.state = gens.init(k_ga, problem.initial_population(k_init, settings.population), context)
         self.history, self.wall_before, self.resumed_from = History(), 0.0, None
         if resume:
-            self.state, self.history, self.wall_before, self.resumed_from = resume_checks.load(run_dir, exp, self.state)
-            done_note = " (already complete)" if self.resumed_from == exp.generations else ""
-            self.progress.message(f"resuming {exp.name} at generation {self.resumed_from}{done_note}")
+            self.state, self.history, self.wall_before, self.resumed_from = resume_checks.load(run_dir, settings,
+                                                                                               self.state)  # fmt: skip
+            done_note = " (already complete)" if self.resumed_from == settings.generations else ""
+            self.progress.message(f"resuming {settings.name} at generation {self.resumed_from}{done_note}")
         self.bits = provenance.run_bits()  # what decides this run's bits; a resume refuses other ones
-        run_dir.write_config(exp.toml(), self.bits)
+        run_dir.write_config(settings.toml, self.bits)
         self.extra_metadata = extra_metadata
-        evaluated = engine.structure.children
-        self.n_steps = evaluated * exp.scenarios.force.shape[0] * exp.objective.episode.n_steps(exp.biped.timestep)
+        self.n_steps = gens.structure.children * problem.steps_per_genome
         # every champion alone, on the CPU: what the champion logger writes and replay reproduces
-        self.resim = Resimulator(exp.spec(), model.mjcf(exp.biped), exp.log.record_every)
+        self.resim = problem.resimulator(settings.log.record_every)
         self.t_start = time.perf_counter()
         self.timing = {"compile_s": 0.0, "run_s": 0.0, "resim_s": 0.0}
         self.done = int(self.state.generation)
-        self.code = resume_checks.digest(exp)  # a resume refuses a checkpoint of other code
+        self.code = problem.code_digest()  # a resume refuses a checkpoint of other code
         self.last_saved = self.done if resume else -1
         self.summary: dict = {}
         self.started: list[GenerationSink] = []
@@ -110,76 +111,81 @@ class MemberRun:
             p.message(text)
 
     def start_sinks(self) -> None:
-        exp = self.exp
         for sink in self.sinks:
-            meta = metadata(exp, self.resumed_from, self.extra_metadata)
-            sink.start(exp.spec(), model.mjcf(exp.biped), exp.toml(), meta)
+            meta = metadata(self.settings, self.resumed_from, self.extra_metadata)
+            sink.start(*self.problem.describe(self.settings), meta)
             self.started.append(sink)
+
+    def _submit(self, pool: ResimPool, decoded: list) -> Any:
+        return pool.submit(type(self.problem).from_recipe, self.resim.recipe, decoded)
 
     def warm_up(self, pool: ResimPool | None = None) -> Callable[[], Any]:
         """Compile the champion re-simulation now (the first genome of the population alone; in a
         worker of `pool` if given); returns what waits for it."""
-        ctrl = controller_arrays(self.exp, np.asarray(self.state.population[0]))
+        decoded = self.problem.decode(np.asarray(self.state.ga.start[0]))
         if pool is None:
-            self.resim(ctrl)
+            self.resim(decoded)
             return lambda: None
-        r = self.resim
-        return pool.submit(r.spec_json, r.mjcf, r.record_every, [controller_json(ctrl)]).result
+        return self._submit(pool, [decoded]).result
 
-    def resimulate(self, stats: GenerationStats, pool: ResimPool | None = None) -> Callable[[], tuple]:
+    def resimulate(self, record: GenerationRecord, pool: ResimPool | None = None) -> Callable[[], tuple]:
         """A chunk's champions re-simulated alone, here or in a worker of `pool`: returns what waits for
-        (controllers, re-simulations, seconds). Thread-safe across member runs."""
+        (decoded champions, re-simulations, seconds). Thread-safe across member runs."""
         t1 = time.perf_counter()
-        controllers = [controller_arrays(self.exp, g) for g in stats.champion]
+        decoded = [self.problem.decode(g) for g in record.ga.champion]
         if pool is None:
-            resims = [self.resim(c) for c in controllers]
-            return lambda: (controllers, resims, time.perf_counter() - t1)
-        r = self.resim
-        future = pool.submit(r.spec_json, r.mjcf, r.record_every, [controller_json(c) for c in controllers])
-        return lambda: (controllers, future.result(), time.perf_counter() - t1)
+            resims = [self.resim(c) for c in decoded]
+            return lambda: (decoded, resims, time.perf_counter() - t1)
+        future = self._submit(pool, decoded)
+        return lambda: (decoded, future.result(), time.perf_counter() - t1)
 
-    def absorb(self, n: int, state: GAState, stats: GenerationStats, dt: float, resimulated=None) -> None:
-        """The next n generations, run on the device in dt seconds: their stats (host) and the state after
-        them; `resimulated` is what `resimulate(stats)` gave (computed here when None). The champions
-        that reproduce their GA score enter the hall of fame."""
-        exp = self.exp
-        controllers, resims, resim_s = resimulated or self.resimulate(stats)()
+    def absorb(self, n: int, state: RunState, record: GenerationRecord, dt: float, resimulated=None) -> None:
+        """The next n generations, run on the device in dt seconds: their records (host) and the state
+        after them; `resimulated` is what `resimulate(record)` gave (computed here when None). The
+        champions that reproduce their GA score enter the hall of fame."""
+        settings = self.settings
+        decoded, resims, resim_s = resimulated or self.resimulate(record)()
         self.timing["resim_s"] += resim_s
-        rep, hof = check_chunk(stats.best, stats.champion, resims, self.state.hall_of_fame)
-        state = state.replace(hall_of_fame=hof)  # the hall of fame is the host's
+        rep, hof = check_chunk(record.ga.best, record.ga.champion, resims, self.state.ga.hall_of_fame)
+        state = state.replace(ga=state.ga.replace(hall_of_fame=hof))  # the hall of fame is the host's
         self.state, self.done = state, self.done + n
         self.timing["run_s"] += dt
         now = self.wall()
-        rows = self.history.extend(stats, n * self.n_steps / dt, now - dt + dt * np.arange(1, n + 1) / n, rep)
+        rows = self.history.extend(record, n * self.n_steps / dt, now - dt + dt * np.arange(1, n + 1) / n, rep)
         t = self.timing
         per_gen = (t["run_s"] + t["resim_s"]) / max(self.done - (self.resumed_from or 0), 1)
-        for i, rec in enumerate(records(stats, rows, controllers, resims)):
+        for i, rec in enumerate(records(record, rows, decoded, resims)):
             g = int(rows["generation"][i])
             best, mean, ever = (float(rows[c][i]) for c in ("fitness_best", "fitness_mean", "best_ever"))
-            self.progress.generation(g, best, mean, ever, n * self.n_steps / dt, per_gen * (exp.generations - g - 1))
+            self.progress.generation(
+                g, best, mean, ever, n * self.n_steps / dt, per_gen * (settings.generations - g - 1)
+            )
             if not rep.reproduces[i]:
                 self.progress.message(_not_reproduced(g, best, float(rep.fitness[i])))
             for sink in self.started:
                 sink.generation(rec)
-        every = exp.log.checkpoint_every
-        if self.done == exp.generations or (every and self.done % every == 0):
-            self.summary = self.save("complete" if self.done == exp.generations else "running")
+        every = settings.log.checkpoint_every
+        if self.done == settings.generations or (every and self.done % every == 0):
+            self.summary = self.save("complete" if self.done == settings.generations else "running")
+
+    def _outputs(self, status: str) -> dict:
+        return write_outputs(self.settings, self.problem, self.run_dir, self.history, self.timing, status, self.done,
+                             self.wall(), self.resumed_from, self.bits)  # fmt: skip
 
     def save(self, status: str) -> dict:
         """A checkpoint (unless one of this generation exists) and the run's files; {} before the first generation."""
-        exp = self.exp
+        settings = self.settings
         if not len(self.history):  # stopped before the first generation: nothing to keep
             return {}
         if self.last_saved != self.done:
-            meta = {"generation": self.done, "fingerprint": exp.fingerprint(), "wall_s": self.wall(),
-                    "name": exp.name, "code_sha256": self.code, "bits": self.bits}  # fmt: skip
+            meta = {"generation": self.done, "fingerprint": settings.fingerprint, "wall_s": self.wall(),
+                    "name": settings.name, "code_sha256": self.code, "bits": self.bits}  # fmt: skip
             state = jax.device_get(self.state)
             path = checkpoint.path_for(self.run_dir.checkpoints, self.done)
             checkpoint.save(path, state, self.history.arrays(), meta)
-            checkpoint.prune(self.run_dir.checkpoints, exp.log.keep_checkpoints)
+            checkpoint.prune(self.run_dir.checkpoints, settings.log.keep_checkpoints)
             self.last_saved = self.done
-        return write_outputs(exp, self.run_dir, self.history, self.timing, status, self.done, self.wall(),
-                             self.resumed_from, self.bits)  # fmt: skip
+        return self._outputs(status)
 
     def interrupted(self) -> None:
         if self.save("interrupted"):
@@ -197,15 +203,14 @@ class MemberRun:
         return error
 
     def finish(self) -> RunResult:
-        exp = self.exp
         if not self.summary:  # resumed a run that was already complete
-            self.summary = write_outputs(exp, self.run_dir, self.history, self.timing, "complete", self.done,
-                                         self.wall(), self.resumed_from, self.bits)  # fmt: skip
-        title = f"{exp.name}: {exp.objective.fitness.name}, {exp.encoder.name} genome"
+            self.summary = self._outputs("complete")
+        title = f"{self.settings.name}: {self.problem.title()}"
         note = self.run_dir.write_plot(self.history, title)
         if note:
             self.progress.message(note)
-        return RunResult(self.run_dir.path, self.state, self.history, champion_doc(exp, self.history), self.summary)
+        return RunResult(self.run_dir.path, self.state, self.history,
+                         champion_doc(self.settings, self.problem, self.history), self.summary)  # fmt: skip
 
 
 def _not_reproduced(g: int, ga: float, resim: float) -> str:

@@ -13,78 +13,68 @@ import mujoco
 import numpy as np
 
 import mjx_biped
-from mjx_biped.ga.stats import GenerationStats
 from mjx_biped.problem.champion import ChampionRecord
-from mjx_biped.problem.experiment import Experiment
-from mjx_biped.problem.history import History
+from mjx_biped.problem.history import GenerationRecord, History
+from mjx_biped.problem.protocol import Problem, RunSettings
 from mjx_biped.problem.reproduce import ABS_TOL, REL_TOL
 from mjx_biped.problem.resimulate import Resim
 from mjx_biped.run.folder import RunDir, jsonable
-from mjx_biped.sim.episode import Metrics
 
 
-def controller_arrays(exp: Experiment, genome: np.ndarray):
-    """The decoded controller of one genome, numpy leaves."""
-    ctrl = exp.encoder.decode(jax.numpy.asarray(genome, jax.numpy.float32))
-    return jax.tree_util.tree_map(np.asarray, ctrl)
-
-
-def champion_doc(exp: Experiment, history: History) -> dict:
+def champion_doc(settings: RunSettings, problem: Problem, history: History) -> dict:
     """The best-ever champion as champion.json holds it (JSON values; non-finite floats as strings):
-    the best champion that reproduces, its re-simulated fitness and terms, the GA's beside them."""
+    the best champion that reproduces, its re-simulated fitness and terms, the GA's beside them, and
+    its decoded form (the biped's controller)."""
     i = history.best_index()
     row = history.row(i)
-    ctrl = controller_arrays(exp, history.champions[i])
-    return jsonable(
-        {
-            "name": exp.name,
-            "generation": i,
-            "fitness": row["fitness_resim"],
-            "ga_fitness": row["fitness_best"],
-            "reproduces": bool(row["reproduces"]),
-            "terms": {t: row[f"{t}_resim"] for t in history.terms()},
-            "ga_terms": {t: row[f"{t}_champion"] for t in history.terms()},
-            "encoder": exp.encoder.name,
-            "encoder_options": exp.encoder_options,
-            "gene_names": list(exp.encoder.gene_names),
-            "genome": [float(x) for x in history.champions[i]],
-            "controller": {
-                **{f.name: getattr(ctrl, f.name) for f in dataclasses.fields(ctrl)},
-                "switch": ctrl.switch,
-                "loop_to": ctrl.loop_to,
-            },
-        }
-    )
+    doc = {
+        "name": settings.name,
+        "generation": i,
+        "fitness": row["fitness_resim"],
+        "ga_fitness": row["fitness_best"],
+        "reproduces": bool(row["reproduces"]),
+        "terms": {t: row[f"{t}_resim"] for t in history.terms()},
+        "ga_terms": {t: row[f"{t}_champion"] for t in history.terms()},
+        **problem.champion_info(),
+        "genome": [float(x) for x in history.champions[i]],
+    }
+    decoded = problem.decode(history.champions[i])
+    if dataclasses.is_dataclass(decoded):  # a controller: its arrays, and its static stage structure
+        doc["controller"] = {**{f.name: getattr(decoded, f.name) for f in dataclasses.fields(decoded)},
+                             "switch": decoded.switch, "loop_to": decoded.loop_to}  # fmt: skip
+    return jsonable(doc)
 
 
-def metadata(exp: Experiment, resumed_from: int | None, extra: dict | None) -> dict[str, str]:
+def metadata(settings: RunSettings, resumed_from: int | None, extra: dict | None) -> dict[str, str]:
     meta = {
         "mjx_biped": mjx_biped.__version__,
         "jax": jax.__version__,
         "mujoco": mujoco.__version__,
         "device": str(jax.devices()[0]),
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "fingerprint": exp.fingerprint(),
+        "fingerprint": settings.fingerprint,
         "resumed_from": "" if resumed_from is None else str(resumed_from),
     }
     return {**meta, **{k: str(v) for k, v in (extra or {}).items()}}
 
 
 def records(
-    stats: GenerationStats, rows: dict[str, np.ndarray], controllers: list, resims: list[Resim]
+    record: GenerationRecord, rows: dict[str, np.ndarray], controllers: list, resims: list[Resim]
 ) -> list[ChampionRecord]:
     """A ChampionRecord per generation of a chunk (host values), with its re-simulation."""
     out = []
+    aux = record.aux
     for i in range(rows["generation"].shape[0]):
-        aux: Metrics = stats.aux
         out.append(
             ChampionRecord(
                 generation=int(rows["generation"][i]),
-                genome=np.asarray(stats.champion[i]),
+                genome=np.asarray(record.ga.champion[i]),
                 controller=controllers[i],
                 fitness=float(rows["fitness_best"][i]),
-                terms={k: float(v[i]) for k, v in stats.terms_champion.items()},
-                metrics={f.name: np.asarray(getattr(aux, f.name)[i]) for f in dataclasses.fields(aux)},
+                terms={k: float(v[i]) for k, v in record.terms_champion.items()},
+                metrics={}
+                if aux is None
+                else {f.name: np.asarray(getattr(aux, f.name)[i]) for f in dataclasses.fields(aux)},  # fmt: skip
                 best_ever_fitness=float(rows["best_ever"][i]),
                 stats={k: v[i].item() for k, v in rows.items()},
                 resim=resims[i],
@@ -94,7 +84,8 @@ def records(
 
 
 def write_outputs(
-    exp: Experiment,
+    settings: RunSettings,
+    problem: Problem,
     run_dir: RunDir,
     history: History,
     timing: dict,
@@ -107,18 +98,18 @@ def write_outputs(
     """history.csv, champion.json, summary.json for the generations so far (`bits`: what decided them,
     `provenance.run_bits`); returns the summary."""
     run_dir.write_history(history)
-    champ = champion_doc(exp, history)
+    champ = champion_doc(settings, problem, history)
     run_dir.write_json("champion.json", champ)
     sps = history.columns["steps_per_s"]
     summary = {
-        "name": exp.name,
+        "name": settings.name,
         "status": status,
         "generations_done": done,
-        "generations": exp.generations,
-        "population": exp.population,
-        "scenarios": int(exp.scenarios.force.shape[0]),
-        "genes": exp.encoder.size,
-        "seed": exp.seed,
+        "generations": settings.generations,
+        "population": settings.population,
+        **problem.summary_info(),
+        "genes": problem.size,
+        "seed": settings.seed,
         "best_fitness": champ["fitness"],
         "best_ga_fitness": champ["ga_fitness"],
         "best_reproduces": champ["reproduces"],
@@ -137,7 +128,7 @@ def write_outputs(
         "resumed_from": resumed,
         "device": str(jax.devices()[0]),
         "versions": {"mjx_biped": mjx_biped.__version__, "jax": jax.__version__, "mujoco": mujoco.__version__},
-        "fingerprint": exp.fingerprint(),
+        "fingerprint": settings.fingerprint,
         "bits": bits,
     }
     run_dir.write_json("summary.json", summary)

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 from jax import export
 
-from mjx_biped.ga.engine import ChunkFn, Engine
+from mjx_biped.run.generation import ChunkFn, Generations
 from mjx_biped.sim import small_linalg
 
 _PACKAGES = ("mjx_biped", "genomes", "fitness")
@@ -115,33 +115,34 @@ def _write(path: Path, blob: bytes) -> None:
     os.replace(tmp, path)  # a reader never sees half a file
 
 
-def compiled_chunk(engine: Engine, state: Any, params: Any, context: Any, k: int, folder: Path,
+def compiled_chunk(gens: Generations, state: Any, params: Any, context: Any, k: int, folder: Path,
                    static: Any) -> tuple[ChunkFn, bool]:  # fmt: skip
-    """`engine.run(., ., ., k)` compiled for these arguments through the program folder; returns the
+    """`gens.run(., ., ., k)` compiled for these arguments through the program folder; returns the
     function and whether the staged program came from the folder."""
     leaves, in_tree = jax.tree_util.tree_flatten((state, params, context))
     if source_changed():  # this process runs code older than the files: nothing to key it by
-        return engine.compile(state, params, context, k=k), False
-    # the engine's own constants too (bounds, sigma, structure), whatever `static` says
-    own = hashlib.sha256(b"".join(np.asarray(a, np.float32).tobytes() for a in (engine.lower, engine.upper,
-                                                                               engine.sigma))).hexdigest()  # fmt: skip
-    path = Path(folder) / f"chunk-{key(leaves, in_tree, (static, k, own, engine.structure))}.jaxexport"
+        return gens.compile(state, params, context, k=k), False
+    # the GA's own constants too (bounds, sigma, structure), whatever `static` says
+    ga = gens.ga
+    own = hashlib.sha256(b"".join(np.asarray(a, np.float32).tobytes() for a in (ga.lower, ga.upper,
+                                                                               ga.sigma))).hexdigest()  # fmt: skip
+    path = Path(folder) / f"chunk-{key(leaves, in_tree, (static, k, own, gens.structure))}.jaxexport"
     try:
-        return _through_folder(engine, state, params, context, k, path, leaves, in_tree)
+        return _through_folder(gens, state, params, context, k, path, leaves, in_tree)
     except Exception as e:  # noqa: BLE001 (an unwritable folder, an export JAX refuses: trace here)
         warnings.warn(f"program cache {path.parent}: {type(e).__name__}: {e}; compiling without it", stacklevel=2)
-        return engine.compile(state, params, context, k=k), False
+        return gens.compile(state, params, context, k=k), False
 
 
-def _through_folder(engine: Engine, state: Any, params: Any, context: Any, k: int, path: Path, leaves: list,
+def _through_folder(gens: Generations, state: Any, params: Any, context: Any, k: int, path: Path, leaves: list,
                     in_tree: Any) -> tuple[ChunkFn, bool]:  # fmt: skip
     exported = _read(path)
     found = exported is not None
-    out_tree = jax.tree_util.tree_structure(engine.abstract_run(state, params, context, k))
+    out_tree = jax.tree_util.tree_structure(gens.abstract_run(state, params, context, k))
     if exported is not None and exported.out_tree.num_leaves != out_tree.num_leaves:
         exported, found = None, False
     if exported is None:
-        chunk = engine.chunk(k)
+        chunk = gens.chunk(k)
 
         def flat(*xs):
             return jax.tree_util.tree_leaves(chunk(*jax.tree_util.tree_unflatten(in_tree, xs)))

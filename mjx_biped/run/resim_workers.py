@@ -1,10 +1,10 @@
 """Champions of a sweep group re-simulated in worker processes, each with its own XLA CPU client.
 
 A group's members each need their generation champions re-simulated alone on the CPU
-(`log.resim`). Threads of one process did not add throughput on a 16-core GPU host (16
+(`Problem.resimulator`). Threads of one process did not add throughput on a 16-core GPU host (16
 threads re-simulated slower than one, measured on an H100 machine), so a group with several
 members hands each member's chunk of champions to a worker process. A worker builds the
-member's `Resimulator` from the spec and MJCF as the log stores them, so it runs the same
+member's re-simulator from its recipe (the biped's: the spec and MJCF as the log stores them), so it runs the same
 program on the same backend and returns the same bits (and the same program id) as the run's
 own process would.
 """
@@ -14,22 +14,20 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any
 
-from mjx_biped.problem.champion import Resim
+from mjx_biped.problem.protocol import Resim
 
-_RESIMULATORS: dict = {}  # in a worker: (spec JSON, MJCF, record_every) -> its Resimulator
+_RESIMULATORS: dict = {}  # in a worker: (builder, recipe) -> its re-simulator
 
 
-def _resim_many(spec_json: str, mjcf: str, record_every: int, controllers: list[dict]) -> list[Resim]:
-    from mjx_biped.log import layout
-    from mjx_biped.problem.resimulate import Resimulator
-    from mjx_biped.problem.spec_io import loads, spec_from_dict
-
-    key = (spec_json, mjcf, record_every)
+def _resim_many(build: Callable, recipe: Any, decoded: list) -> list[Resim]:
+    key = (build, recipe)
     if key not in _RESIMULATORS:
-        _RESIMULATORS[key] = Resimulator(spec_from_dict(loads(spec_json, layout.SPEC)), mjcf, record_every)
-    return [_RESIMULATORS[key](c) for c in controllers]
+        _RESIMULATORS[key] = build(recipe)
+    return [_RESIMULATORS[key](c) for c in decoded]
 
 
 @contextlib.contextmanager
@@ -47,7 +45,7 @@ def _environ(**values: str):
 
 
 class ResimPool:
-    """`workers` processes (spawned, CPU only) that re-simulate controllers given as log JSON."""
+    """`workers` processes (spawned, CPU only) that re-simulate decoded genomes."""
 
     def __init__(self, workers: int):
         ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked JAX state
@@ -57,9 +55,10 @@ class ResimPool:
             for f in [self._pool.submit(os.getpid) for _ in range(workers)]:
                 f.result()
 
-    def submit(self, spec_json: str, mjcf: str, record_every: int, controllers: list[dict]) -> Future:
-        """A future of the controllers' `Resim`s, in order."""
-        return self._pool.submit(_resim_many, spec_json, mjcf, record_every, controllers)
+    def submit(self, build: Callable, recipe: Any, decoded: list) -> Future:
+        """A future of the `Resim`s of decoded genomes (in order), by the re-simulator `build(recipe)` makes
+        in a worker (`Problem.from_recipe` and `resimulator(...).recipe`: picklable)."""
+        return self._pool.submit(_resim_many, build, recipe, decoded)
 
     def close(self) -> None:
         self._pool.shutdown(cancel_futures=True)

@@ -2,9 +2,10 @@
 
 A checkpoint continues only the run it was written by: the same experiment (its fingerprint:
 everything but run.generations and [log]), the same population shape, and the same simulation
-and fitness code (`provenance.code_digest`, stored as meta.code_sha256, as the champion log
-does). The config checks run before anything is built or compiled, so a wrong `--set` costs
-nothing; changed code is refused unless the user passes `--allow-code-change`.
+and fitness code (`Problem.code_digest`, stored as meta.code_sha256, as the champion log
+does), made under the same bit-deciding setting (`provenance.run_bits`). The config checks run
+before anything is built or compiled, so a wrong `--set` costs nothing; changed code is refused
+unless the user passes `--allow-code-change`, another setting unless `--allow-setting-change`.
 """
 
 from __future__ import annotations
@@ -13,17 +14,11 @@ from pathlib import Path
 
 from mjx_biped import provenance
 from mjx_biped.errors import ConfigError, LogError
-from mjx_biped.ga.state import GAState
-from mjx_biped.problem.experiment import Experiment
 from mjx_biped.problem.history import History
-from mjx_biped.provenance import code_digest
+from mjx_biped.problem.protocol import Problem, RunSettings
 from mjx_biped.run import checkpoint
 from mjx_biped.run.folder import RunDir
-
-
-def digest(exp: Experiment) -> str:
-    """The code digest of the experiment's simulation and fitness modules."""
-    return code_digest(type(exp.objective.fitness).__module__)
+from mjx_biped.run.generation import RunState
 
 
 def latest(run_dir: RunDir) -> Path:
@@ -32,34 +27,39 @@ def latest(run_dir: RunDir) -> Path:
 
 
 def preflight(
-    run_dir: RunDir, exp: Experiment, allow_code_change: bool = False, allow_setting_change: bool = False
+    run_dir: RunDir,
+    settings: RunSettings,
+    problem: Problem,
+    allow_code_change: bool = False,
+    allow_setting_change: bool = False,
 ) -> list[str]:
     """Refuse (ConfigError, one line) a checkpoint the experiment cannot continue; returns notes
     (code or setting changes the user allowed). Reads only the checkpoint: nothing is compiled."""
     path = latest(run_dir)
     meta, shape = checkpoint.peek(path)
     if len(shape) != 2:
-        raise LogError(f"{path}: state.population has shape {list(shape)}, expected [population, genes]")
-    if shape[0] != exp.population:
+        raise LogError(f"{path}: state.ga.pool.genomes has shape {list(shape)}, expected [population, genes]")
+    if shape[0] != settings.population:
         raise ConfigError(
-            f"run.population: the checkpoint {path} holds {shape[0]} genomes, the experiment {exp.population}; "
+            f"run.population: the checkpoint {path} holds {shape[0]} genomes, the experiment {settings.population}; "
             "a resumed run keeps its population (start a new run: --out DIR or --overwrite)"
         )
-    if shape[1] != exp.encoder.size:
+    if shape[1] != problem.size:
+        encoder = problem.champion_info().get("encoder", problem.name)
         raise ConfigError(
-            f"genome: the checkpoint {path} holds {shape[1]} genes per genome, the experiment's {exp.encoder.name} "
-            f"encoder {exp.encoder.size}; a resumed run keeps its genome (start a new run: --out DIR or --overwrite)"
+            f"genome: the checkpoint {path} holds {shape[1]} genes per genome, the experiment's {encoder} "
+            f"encoder {problem.size}; a resumed run keeps its genome (start a new run: --out DIR or --overwrite)"
         )
-    if meta.get("fingerprint") != exp.fingerprint():
+    if meta.get("fingerprint") != settings.fingerprint:
         raise ConfigError(
             f"--resume: the experiment differs from the one checkpointed in {run_dir.path} "
             "(only run.generations and [log] may change)"
         )
     last = meta.get("generation")
-    if isinstance(last, int) and last > exp.generations:
-        raise ConfigError(f"--resume: the run is at generation {last}, past run.generations ({exp.generations})")
+    if isinstance(last, int) and last > settings.generations:
+        raise ConfigError(f"--resume: the run is at generation {last}, past run.generations ({settings.generations})")
     notes = _setting_notes(path, meta, allow_setting_change)
-    written, now = meta.get("code_sha256"), digest(exp)
+    written, now = meta.get("code_sha256"), problem.code_digest()
     if written == now:
         return notes
     what = (
@@ -87,7 +87,7 @@ def _setting_notes(path: Path, meta: dict, allowed: bool) -> list[str]:
     return [f"--allow-setting-change: {what}; continuing under this one (the run mixes both)"]
 
 
-def load(run_dir: RunDir, exp: Experiment, template: GAState) -> tuple[GAState, History, float, int]:
+def load(run_dir: RunDir, settings: RunSettings, template: RunState) -> tuple[RunState, History, float, int]:
     """(state, history, wall seconds so far, generation) of the latest checkpoint, checked against
     `template` (`checkpoint.load`) after `preflight`."""
     path = latest(run_dir)

@@ -20,7 +20,6 @@ import jax
 from mjx_biped.errors import ConfigError
 from mjx_biped.log import LOG_NAME, ChampionLogger
 from mjx_biped.run import loop as run_loop
-from mjx_biped.run import resume as resume_checks
 from mjx_biped.run import sharding
 from mjx_biped.run.folder import RunDir
 from mjx_biped.run.member import MemberRun, RunResult
@@ -50,28 +49,28 @@ class SweepResult:
 
 def _member_run(sweep: Sweep, m: Member, opts: SweepOptions, progress) -> MemberRun | None:
     """The member's run made ready, or None when its folder already holds it, complete."""
-    exp = m.experiment
+    settings, problem = m.experiment.settings(), m.experiment.problem()
     run_dir = RunDir(sweep.out / m.name)
-    if not opts.overwrite and run_dir.finished(exp.toml(), resume_checks.digest(exp)):
+    if not opts.overwrite and run_dir.finished(settings.toml, problem.code_digest()):
         return None
     resume = not opts.overwrite and run_dir.holds_run()
     sinks = []
     try:
         resumes = run_dir.plan(resume, opts.overwrite)
-        if opts.mcap:
+        if opts.mcap and problem.timestep is not None:  # a problem with episodes to log
             sinks = [
                 ChampionLogger(
                     run_dir.path / LOG_NAME,
-                    record_dt=exp.log.record_every * exp.biped.timestep,
+                    record_dt=settings.log.record_every * problem.timestep,
                     scene_scenarios=opts.scene_scenarios,
                     overwrite=opts.overwrite,
                     resume=resumes,
                 )
             ]
         meta = {"sweep": str(sweep.path), "member": m.name}
-        engine, context = (lambda: run_loop.engine_for(exp)), (lambda: run_loop.context_for(exp))
-        return MemberRun(exp, run_dir.path, engine, context, sinks, resumes, opts.overwrite, progress.member(m.name),
-                         meta, opts.allow_code_change, opts.allow_setting_change)  # fmt: skip
+        return MemberRun(settings, problem, run_dir.path, lambda: run_loop.generations_for(settings, problem),
+                         problem.context, sinks, resumes, opts.overwrite, progress.member(m.name), meta,
+                         opts.allow_code_change, opts.allow_setting_change)  # fmt: skip
     except ConfigError as e:
         where = f"{sweep.path}: member {m.name} ({run_dir.path})"
         raise ConfigError(f"{where}: {e}; --overwrite starts it afresh") from None
@@ -81,7 +80,7 @@ def groups(runs: dict[str, MemberRun]) -> list[list[str]]:
     """Member names grouped by program and generation done, in member order."""
     out: dict[tuple, list[str]] = {}
     for name, r in runs.items():
-        out.setdefault((run_loop.program_key(r.exp), r.done), []).append(name)
+        out.setdefault((r.program, r.done), []).append(name)
     return list(out.values())
 
 
@@ -115,7 +114,7 @@ def run_sweep(sweep: Sweep, opts: SweepOptions, progress: SweepProgress | None =
     try:
         for names in plan:
             group = [runs[n] for n in names]
-            progress.start_group(names, group[0].exp.generations, group[0].done)
+            progress.start_group(names, group[0].settings.generations, group[0].done)
             shard = member_sharding(len(group), opts.devices)
             for name, res in zip(names, run_loop.run_group(group, batched=True, shard=shard), strict=True):
                 results[name] = res
@@ -123,7 +122,7 @@ def run_sweep(sweep: Sweep, opts: SweepOptions, progress: SweepProgress | None =
             report.write(sweep)
             # free the group's compiled programs: on a CPU each holds ~2750 memory mappings, and Linux
             # allows a process 65530 (tests/conftest.py), so a long sweep must not keep them all
-            run_loop.clear_engines()
+            run_loop.clear_programs()
             jax.clear_caches()
     except KeyboardInterrupt:
         report.write(sweep)
