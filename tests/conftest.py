@@ -37,5 +37,5 @@ def _free_compiled_programs():
     ("Fatal Python error: Aborted" in backend_compile), which is how the full suite died late
     in tests/test_walking_metrics.py."""
     yield
-    run_loop.clear_engines()
+    run_loop.clear_programs()
     jax.clear_caches()

@@ -51,7 +51,7 @@ def _spy(self, state, params, context, k, batched=False):
 
 
 Engine.compile = _spy
-run_loop.clear_engines = jax.clear_caches = lambda: None  # keep the re-simulation compiled across runs
+run_loop.clear_programs = jax.clear_caches = lambda: None  # keep the re-simulation compiled across runs
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

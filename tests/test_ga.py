@@ -14,9 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mjx_biped.errors import ConfigError, ShapeError
-from mjx_biped.ga import Engine, GAOptions, Structure, from_score, make_params, selection, stats, variation
+from mjx_biped.ga import GA, GAOptions, Structure, make_params, operators, ranking, stats, variation
 from mjx_biped.ga.hall_of_fame import update as update_hof
 from mjx_biped.ga.state import HallOfFame
+from mjx_biped.run.generation import Generations
 
 N, G = 16, 8
 LO, HI = -5.0, 5.0
@@ -28,10 +29,25 @@ def sphere(genomes: jnp.ndarray) -> jnp.ndarray:
     return -jnp.sum((genomes - OPT) ** 2, axis=1)
 
 
+class Scored:
+    """A problem of an `evaluate(context, genomes) -> (fitness, terms, aux)` alone (the runner's part)."""
+
+    def __init__(self, evaluate):
+        self.evaluate = evaluate
+
+    def evaluation_shapes(self, context):
+        batch = jax.ShapeDtypeStruct((1, G), jnp.float32)
+        _, terms, aux = jax.eval_shape(self.evaluate, context, batch)
+        return jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype), (terms, aux))
+
+
+SPHERE = Scored(lambda context, genomes: (sphere(genomes), {}, None))
+
+
 @functools.cache
-def _engine(static: GAOptions, n: int, host: bool = False) -> Engine:
-    """One engine per structure (its compiled programs are shared by the tests of this module)."""
-    return Engine(static.structure(n, G), LOWER, UPPER, ONES, from_score(sphere), host_hall_of_fame=host)
+def _gens(static: GAOptions, n: int, host: bool = False) -> Generations:
+    """One program per structure (its compiled chunks are shared by the tests of this module)."""
+    return Generations(GA(static.structure(n, G), LOWER, UPPER, ONES, host_hall_of_fame=host), SPHERE)
 
 
 @functools.cache
@@ -44,15 +60,24 @@ def population(n: int = N, seed: int = 0) -> jnp.ndarray:
 
 
 def setup(n: int = N, seed: int = 0, host: bool = False, **opts):
-    """(engine, params, generation-0 state) for GAOptions(**opts) on the sphere."""
+    """(generations, params, generation-0 run state) for GAOptions(**opts) on the sphere."""
     options = GAOptions(**opts)
-    eng = _engine(options.static(), n, host)
-    return eng, options.params(G), eng.init(jax.random.PRNGKey(1000 + seed), population(n, seed))
+    gens = _gens(options.static(), n, host)
+    return gens, options.params(G), gens.init(jax.random.PRNGKey(1000 + seed), population(n, seed), None)
 
 
-def pool_of(state):
+def ask(gens: Generations, state, params, seed: int = 0):
+    """(children, GA state) of one ask."""
+    return _jit(gens.ga.ask)(jax.random.PRNGKey(seed), state, params)
+
+
+def tell(gens: Generations, children, fitness, state, params, seed: int = 0):
+    return _jit(gens.ga.tell)(jax.random.PRNGKey(seed), children, jnp.asarray(fitness), state, params)
+
+
+def pool_of(state, children):
     """The selection pool as tell sees it: the elites first, then the evaluated batch."""
-    return np.concatenate([np.asarray(state.elites.genomes), np.asarray(state.population)])
+    return np.concatenate([np.asarray(state.elites.genomes), np.asarray(children)])
 
 
 def assert_trees_equal(a, b) -> None:
@@ -67,7 +92,7 @@ def rows_in(rows: np.ndarray, table: np.ndarray) -> np.ndarray:
     return np.any(np.all(rows[:, None, :] == table[None, :, :], axis=-1), axis=1)
 
 
-# ---------------------------------------------------------------- the engine as a whole
+# ---------------------------------------------------------------- the GA as a whole
 
 
 @pytest.mark.parametrize(
@@ -80,27 +105,41 @@ def rows_in(rows: np.ndarray, table: np.ndarray) -> np.ndarray:
     ],
 )
 def test_improves_on_sphere(opts):
-    eng, params, state = setup(n=32, **opts)
-    state, st_ = eng.run(state, params, None, k=40)
+    gens, params, state = setup(n=32, **opts)
+    state, rec = gens.run(state, params, None, k=40)
+    st_ = rec.ga
     best = np.asarray(st_.best)
     # a random 32-genome start is ~ -30 to -60 at best; 40 generations get close to the optimum
     assert np.isfinite(best[0]) and best[-1] > 0.05 * best[0]
     assert best[-1] > -1.0
     assert np.all(np.diff(np.asarray(st_.best_ever)) >= 0)
-    assert float(state.hall_of_fame.fitness[0]) == pytest.approx(best.max())
+    assert float(state.ga.hall_of_fame.fitness[0]) == pytest.approx(best.max())
     np.testing.assert_array_equal(np.asarray(st_.generation), np.arange(40))
     assert int(state.generation) == 40
 
 
 def test_generation_zero_elites_are_not_evaluated():
-    eng, params, state = setup(elitism=3)
+    gens, params, state = setup(elitism=3)
     pop = np.asarray(population())
-    assert eng.ask(state, params).shape == (N - 3, G)
+    children, ga = ask(gens, state.ga, params)
+    assert children.shape == (N - 3, G)
     # the first N - E are evaluated (a seeded start genome sits at row 0), the last E wait as elites
-    np.testing.assert_array_equal(np.asarray(state.population), pop[: N - 3])
-    np.testing.assert_array_equal(np.asarray(state.elites.genomes), pop[N - 3 :])
-    np.testing.assert_array_equal(np.asarray(state.elites.fitness), -np.inf)
-    assert state.size == N
+    np.testing.assert_array_equal(np.asarray(children), pop[: N - 3])
+    np.testing.assert_array_equal(np.asarray(ga.elites.genomes), pop[N - 3 :])
+    np.testing.assert_array_equal(np.asarray(ga.elites.fitness), -np.inf)
+    assert ga.size == N
+
+
+def test_ask_breeds_from_the_pool_with_its_key_and_params():
+    gens, params, state = setup(elitism=2)
+    children, ga = ask(gens, state.ga, params)
+    ga, _ = tell(gens, children, sphere(children), ga, params)
+    a, _ = ask(gens, ga, params, seed=1)
+    b, _ = ask(gens, ga, params, seed=2)
+    c, _ = ask(gens, ga, GAOptions(mutation_rate=0.0, crossover="blx", crossover_rate=0.0).params(G), seed=1)
+    assert not np.array_equal(np.asarray(a), np.asarray(b))  # the key draws the children
+    assert not np.array_equal(np.asarray(a), np.asarray(c))  # and the params shape them
+    assert np.all(rows_in(np.asarray(c), np.asarray(ga.pool.genomes)))  # no variation: copies of parents
 
 
 def test_elites_keep_their_evaluation_and_are_not_evaluated_again():
@@ -112,80 +151,85 @@ def test_elites_keep_their_evaluation_and_are_not_evaluated_again():
         return -jnp.sum(d**2, axis=1) + offset, {"l1": jnp.sum(jnp.abs(d), axis=1)}, {"twice": 2 * genomes}
 
     e = 3
-    eng = Engine(GAOptions(elitism=e).structure(N, G), LOWER, UPPER, ONES, evaluate)
+    gens = Generations(GA(GAOptions(elitism=e).structure(N, G), LOWER, UPPER, ONES), Scored(evaluate))
     params = GAOptions().params(G)
-    state = eng.init(jax.random.PRNGKey(0), population(), jnp.float32(0))
+    state = gens.init(jax.random.PRNGKey(0), population(), jnp.float32(0))
     assert state.elites.terms["l1"].shape == (e,) and state.elites.aux["twice"].shape == (e, G)
-    step = jax.jit(eng.step)
-    s1, st1 = step(state, params, jnp.float32(0))
+    shapes.clear()  # init traced one genome's evaluation for those slots' shapes
+    step = jax.jit(gens.step)
+    s1, r1 = step(state, params, jnp.float32(0))
     assert shapes and set(shapes) == {(N - e, G)}
-    assert int(st1.evaluated) == N - e
+    assert int(r1.ga.evaluated) == N - e
     # the new elites: the pool's E best (the old ones are -inf), best first, with their terms and aux
-    f = np.asarray(sphere(state.population))
+    first = np.asarray(state.ga.start)
+    f = np.asarray(sphere(first))
     top = np.argsort(-f)[:e]
-    np.testing.assert_array_equal(np.asarray(s1.elites.genomes), np.asarray(state.population)[top])
-    np.testing.assert_array_equal(np.asarray(s1.elites.fitness), f[top])
-    np.testing.assert_allclose(
-        np.asarray(s1.elites.terms["l1"]), np.abs(np.asarray(state.population)[top] - OPT).sum(1), rtol=1e-6
-    )
-    np.testing.assert_array_equal(np.asarray(s1.elites.aux["twice"]), 2 * np.asarray(state.population)[top])
-    assert float(st1.best) == f.max() and float(st1.terms_champion["l1"]) == pytest.approx(
+    np.testing.assert_array_equal(np.asarray(s1.ga.elites.genomes), first[top])
+    np.testing.assert_array_equal(np.asarray(s1.ga.elites.fitness), f[top])
+    np.testing.assert_allclose(np.asarray(s1.elites.terms["l1"]), np.abs(first[top] - OPT).sum(1), rtol=1e-6)
+    np.testing.assert_array_equal(np.asarray(s1.elites.aux["twice"]), 2 * first[top])
+    assert float(r1.ga.best) == f.max() and float(r1.terms_champion["l1"]) == pytest.approx(
         float(s1.elites.terms["l1"][0])
     )
-    np.testing.assert_array_equal(np.asarray(st1.aux["twice"]), 2 * np.asarray(s1.elites.genomes[0]))
+    np.testing.assert_array_equal(np.asarray(r1.aux["twice"]), 2 * np.asarray(s1.ga.elites.genomes[0]))
     # a much worse world next generation: evaluated again, the elites' fitness would drop by 1e4 too
-    s2, st2 = step(s1, params, jnp.float32(-1e4))
-    np.testing.assert_array_equal(np.asarray(s2.elites.fitness), np.asarray(s1.elites.fitness))
-    np.testing.assert_array_equal(np.asarray(s2.elites.genomes), np.asarray(s1.elites.genomes))
+    s2, r2 = step(s1, params, jnp.float32(-1e4))
+    np.testing.assert_array_equal(np.asarray(s2.ga.elites.fitness), np.asarray(s1.ga.elites.fitness))
+    np.testing.assert_array_equal(np.asarray(s2.ga.elites.genomes), np.asarray(s1.ga.elites.genomes))
     assert_trees_equal((s2.elites.terms, s2.elites.aux), (s1.elites.terms, s1.elites.aux))
-    assert float(st2.best) == float(s1.elites.fitness[0])
+    assert float(r2.ga.best) == float(s1.ga.elites.fitness[0])
 
 
 def test_elites_are_the_pools_best_and_best_never_drops():
-    eng, params, state = setup(elitism=2)
-    tell = _jit(eng.tell)
-    for _ in range(3):  # a few generations by hand: every tell keeps the pool's top E
-        f = np.asarray(sphere(eng.ask(state, params)))
-        new, st_ = tell(state, jnp.asarray(f), {}, None, params)
-        pool_f = np.concatenate([np.asarray(state.elites.fitness), f])
+    gens, params, state = setup(elitism=2)
+    ga = state.ga
+    for i in range(3):  # a few generations by hand: every tell keeps the pool's top E
+        children, ga = ask(gens, ga, params, seed=i)
+        f = np.asarray(sphere(children))
+        new, st_ = tell(gens, children, f, ga, params, seed=i)
+        pool_f = np.concatenate([np.asarray(ga.elites.fitness), f])
         top = np.argsort(-pool_f, kind="stable")[:2]
         np.testing.assert_array_equal(np.asarray(new.elites.fitness), pool_f[top])
-        np.testing.assert_array_equal(np.asarray(new.elites.genomes), pool_of(state)[top])
-        assert float(st_.best) == pool_f.max()
-        np.testing.assert_array_equal(np.asarray(st_.champion), pool_of(state)[top[0]])
-        state = new
+        np.testing.assert_array_equal(np.asarray(new.elites.genomes), pool_of(ga, children)[top])
+        np.testing.assert_array_equal(np.asarray(st_.elite_index), top)
+        assert float(st_.best) == pool_f.max() and int(st_.champion_index) == top[0]
+        np.testing.assert_array_equal(np.asarray(st_.champion), pool_of(ga, children)[top[0]])
+        ga = new
     # with elitism the best fitness never drops (deterministic problem)
-    _, st_ = eng.run(state, params, None, k=15)
-    assert np.all(np.diff(np.asarray(st_.best)) >= 0)
+    _, rec = gens.run(state.replace(ga=ga), params, None, k=15)
+    assert np.all(np.diff(np.asarray(rec.ga.best)) >= 0)
 
 
 def test_nan_fitness_ranks_last():
     f = jnp.array([jnp.nan, 1.0, -jnp.inf, 2.0, jnp.nan, 0.5])
-    order = np.asarray(selection.ranking(f))
+    order = np.asarray(ranking.ranking(f))
     assert list(order[:3]) == [3, 1, 5]
     assert set(order[3:]) == {0, 2, 4}
     # a pool in which half the evaluated fitness is NaN: no NaN individual is an elite or the champion
-    eng, params, state = setup(elitism=4)
-    fit = np.asarray(sphere(state.population)).copy()
+    gens, params, state = setup(elitism=4)
+    children, ga = ask(gens, state.ga, params)
+    fit = np.asarray(sphere(children)).copy()
     fit[::2] = np.nan
-    new, st_ = _jit(eng.tell)(state, jnp.asarray(fit), {}, None, params)
+    new, st_ = tell(gens, children, fit, ga, params)
     finite_best = np.argsort(-np.where(np.isnan(fit), -np.inf, fit), kind="stable")[:4]
-    np.testing.assert_array_equal(np.asarray(new.elites.genomes), np.asarray(state.population)[finite_best])
+    np.testing.assert_array_equal(np.asarray(new.elites.genomes), np.asarray(children)[finite_best])
     assert np.all(np.isfinite(np.asarray(new.elites.fitness)))
     assert float(st_.best) == np.nanmax(fit)
     assert int(st_.invalid) == (N - 4) // 2
     assert np.isfinite(float(st_.mean))
     # a tournament with a NaN and a finite entrant picks the finite one (2^-24 odds of all-NaN entrants)
     two = jnp.array([jnp.nan, -1e30])
-    assert np.all(np.asarray(selection.tournament(jax.random.PRNGKey(3), two, 200, 24)) == 1)
+    picks = operators.selections()["tournament"](jax.random.PRNGKey(3), two, 200, _structure(tournament_size=24))
+    assert np.all(np.asarray(picks) == 1)
 
 
 def test_non_finite_genome_counts_as_worst():
-    eng, params, _ = setup(n=5, elitism=1)
+    gens, params, _ = setup(n=5, elitism=1)
     pop = jnp.zeros((5, G)).at[0, 2].set(jnp.nan)  # genome 0: the first evaluated one
-    state = eng.init(jax.random.PRNGKey(0), pop)
+    ga = gens.ga.init(jax.random.PRNGKey(0), pop)
+    ga = ga.replace(start=pop[:4])  # as given (init puts genomes within bounds: NaN stays NaN)
     fit = jnp.array([100.0, -1.0, -2.0, -3.0])  # an evaluator that claims the NaN genome is best
-    new, st_ = _jit(eng.tell)(state, fit, {}, None, params)
+    new, st_ = tell(gens, pop[:4], fit, ga, params)
     assert float(st_.best) == -1.0 and int(st_.invalid) == 1
     assert float(new.elites.fitness[0]) == -1.0
     assert np.all(np.isfinite(np.asarray(new.elites.genomes)))
@@ -194,11 +238,26 @@ def test_non_finite_genome_counts_as_worst():
 # ---------------------------------------------------------------- selection and ties
 
 
+def _structure(**kw) -> Structure:
+    return Structure(population=N, genes=G, options=GAOptions(**kw))
+
+
+def _tournament(key, f, n, size):
+    return operators.selections()["tournament"](key, f, n, _structure(tournament_size=size))
+
+
+def test_operators_are_found_by_their_files():
+    assert set(operators.selections()) >= {"tournament", "truncation"}
+    assert set(operators.crossovers()) >= {"uniform", "blx", "none"}
+    with pytest.raises(ConfigError, match=r"ga\.selection: must be one of tournament, truncation"):
+        GAOptions(selection="roulette")
+
+
 def test_tournament_selection_pressure():
     # P(the best of N wins a tournament of size t) = 1 - (1 - 1/N)^t
     n, t, draws = 10, 3, 20_000
     f = jnp.arange(n, dtype=jnp.float32)
-    picks = np.asarray(selection.tournament(jax.random.PRNGKey(0), f, draws, t))
+    picks = np.asarray(_tournament(jax.random.PRNGKey(0), f, draws, t))
     p = 1 - (1 - 1 / n) ** t
     assert abs(np.mean(picks == n - 1) - p) < 5 * np.sqrt(p * (1 - p) / draws)
     counts = np.bincount(picks, minlength=n)
@@ -208,9 +267,9 @@ def test_tournament_selection_pressure():
 def test_ties_are_ranked_in_a_uniformly_random_order():
     n, draws = 5, 5000
     f = jnp.zeros(n)
-    np.testing.assert_array_equal(np.asarray(selection.ranking(f)), np.arange(n))  # no key: index order
+    np.testing.assert_array_equal(np.asarray(ranking.ranking(f)), np.arange(n))  # no key: index order
     keys = jax.random.split(jax.random.PRNGKey(0), draws)
-    orders = np.asarray(jax.jit(jax.vmap(lambda k: selection.ranking(f, k)))(keys))
+    orders = np.asarray(jax.jit(jax.vmap(lambda k: ranking.ranking(f, k)))(keys))
     assert np.all(np.sort(orders, axis=1) == np.arange(n))  # permutations
     assert not np.array_equal(orders[0], orders[1]) or not np.array_equal(orders[0], orders[2])
     # every index is first 1/n of the time (5 sd), and all n! orders occur (each misses w.p. ~e^-41)
@@ -220,20 +279,19 @@ def test_ties_are_ranked_in_a_uniformly_random_order():
     assert len({tuple(o) for o in orders}) == len(list(itertools.permutations(range(n))))
     # partial ties: only the tied ones are shuffled
     g = jnp.array([1.0, 2.0, 2.0, 2.0, 0.0])
-    orders = np.asarray(jax.vmap(lambda k: selection.ranking(g, k))(keys[:500]))
+    orders = np.asarray(jax.vmap(lambda k: ranking.ranking(g, k))(keys[:500]))
     assert np.all(np.sort(orders[:, :3], axis=1) == [1, 2, 3]) and np.all(orders[:, 3:] == [0, 4])
     assert set(orders[:, 0]) == {1, 2, 3}
 
 
 def test_elites_do_not_win_every_tie():
-    eng, params, state = setup(n=8, elitism=2)
-    state = state.replace(elites=state.elites.replace(fitness=jnp.ones(2)))  # the old elites tie with...
+    gens, params, state = setup(n=8, elitism=2)
+    children, ga = ask(gens, state.ga, params)
+    ga = ga.replace(elites=ga.elites.replace(fitness=jnp.ones(2)))  # the old elites tie with...
     f = jnp.ones(6)  # ...every child
-    pool = pool_of(state)
+    pool = pool_of(ga, children)
     keys = jax.random.split(jax.random.PRNGKey(7), 400)
-    elites = np.asarray(
-        jax.jit(jax.vmap(lambda k: eng.tell(state.replace(key=k), f, {}, None, params)[0].elites.genomes))(keys)
-    )
+    elites = np.asarray(jax.jit(jax.vmap(lambda k: gens.ga.tell(k, children, f, ga, params)[0].elites.genomes))(keys))
     which = np.argmax(np.all(elites[:, :, None, :] == pool[None, None], axis=-1), axis=-1)  # (400, 2) pool indices
     assert np.all(which[:, 0] != which[:, 1])
     np.testing.assert_array_equal(elites, pool[which])
@@ -244,7 +302,9 @@ def test_elites_do_not_win_every_tie():
     assert set(which[:, 0]) == set(range(8))
 
 
-_truncation = jax.jit(selection.truncation, static_argnums=(2, 3))
+_truncation = jax.jit(lambda key, f, top: operators.selections()["truncation"](
+    key, f, 50, Structure(len(f), G, GAOptions(selection="truncation", truncation_fraction=top / len(f)))),
+    static_argnums=2)  # fmt: skip
 
 
 @settings(max_examples=30, deadline=None)
@@ -261,14 +321,14 @@ _truncation = jax.jit(selection.truncation, static_argnums=(2, 3))
 def test_truncation_picks_only_the_top(fit, fraction, seed):
     f = jnp.asarray(fit, jnp.float32)
     top = max(1, round(fraction * len(fit)))
-    picks = np.asarray(_truncation(jax.random.PRNGKey(seed), f, 50, top))
+    picks = np.asarray(_truncation(jax.random.PRNGKey(seed), f, top))
     clean = np.where(np.isnan(np.asarray(f)), -np.inf, np.asarray(f))
     kth = np.sort(clean)[::-1][top - 1]
     assert np.all(clean[picks] >= kth)
     assert len(set(picks)) <= top
 
 
-_ranking = jax.jit(selection.ranking)
+_ranking = jax.jit(ranking.ranking)
 
 
 @settings(max_examples=40, deadline=None)
@@ -283,7 +343,7 @@ _ranking = jax.jit(selection.ranking)
 )
 def test_ranking_puts_nan_and_minus_inf_last(fit, seed):
     f = np.asarray(fit, np.float32)
-    order = np.asarray(selection.ranking(jnp.asarray(f)) if seed is None else _ranking(f, jax.random.PRNGKey(seed)))
+    order = np.asarray(ranking.ranking(jnp.asarray(f)) if seed is None else _ranking(f, jax.random.PRNGKey(seed)))
     assert sorted(order) == list(range(len(f)))
     bad = np.isnan(f) | (f == -np.inf)
     n_good = int(np.sum(~bad))
@@ -299,8 +359,8 @@ def test_ranking_puts_nan_and_minus_inf_last(fit, seed):
 # ---------------------------------------------------------------- variation and params
 
 
-_uniform = jax.jit(variation.uniform)
-_blx = jax.jit(variation.blx)
+_uniform = jax.jit(operators.crossovers()["uniform"])
+_blx = jax.jit(operators.crossovers()["blx"])
 
 
 @settings(max_examples=30, deadline=None)
@@ -309,17 +369,19 @@ def test_crossover_children_lie_where_they_should(seed, alpha, spread):
     k0, k1, k2 = jax.random.split(jax.random.PRNGKey(seed), 3)
     a = jax.random.normal(k0, (16, 8)) * spread
     b = jax.random.normal(k1, (16, 8)) * spread
-    child, from_a = _uniform(k2, a, b)
-    np.testing.assert_array_equal(np.asarray(child), np.where(np.asarray(from_a), np.asarray(a), np.asarray(b)))
-    blx = np.asarray(_blx(k2, a, b, jnp.float32(alpha)))
+    sa, sb = jnp.full((16, 8), 2.0), jnp.full((16, 8), 8.0)
+    params = GAOptions(blx_alpha=alpha).params(8)
+    child, s = _uniform(k2, a, b, sa, sb, params)
+    from_a = np.asarray(s) == 2.0  # each gene's multiplier comes with the gene
+    np.testing.assert_array_equal(np.asarray(child), np.where(from_a, np.asarray(a), np.asarray(b)))
+    assert 0 < from_a.mean() < 1
+    blx, s = _blx(k2, a, b, sa, sb, params)
+    blx = np.asarray(blx)
+    np.testing.assert_allclose(np.asarray(s), 4.0)  # the parents' geometric mean
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     d = hi - lo
     tol = 1e-5 * (np.abs(hi) + np.abs(lo) + d)
     assert np.all(blx >= lo - alpha * d - tol) and np.all(blx <= hi + alpha * d + tol)
-
-
-def _structure(**kw) -> Structure:
-    return Structure(population=N, genes=G, **kw)
 
 
 def test_crossover_rate_and_none():
@@ -364,32 +426,37 @@ def test_self_adaptive_steps_stay_in_range():
     np.testing.assert_array_equal(np.asarray(off), 1)
 
 
+def _bred(gens, state, params, seed: int = 0):
+    """(the pool of generation 0, the children asked for after it)."""
+    children, ga = ask(gens, state.ga, params)
+    ga, _ = tell(gens, children, sphere(children), ga, params)
+    return np.asarray(ga.pool.genomes), np.asarray(ask(gens, ga, params, seed=seed + 1)[0])
+
+
 def test_no_mutation_and_no_crossover_breed_copies_of_the_pool():
     for opts in ({"crossover": "none"}, {"crossover": "blx", "crossover_rate": 0.0}):
-        eng, params, state = setup(elitism=2, mutation_rate=0.0, **opts)
-        new, _ = _jit(eng.tell)(state, sphere(state.population), {}, None, params)
-        assert np.all(rows_in(np.asarray(new.population), pool_of(state))), opts
+        gens, params, state = setup(elitism=2, mutation_rate=0.0, **opts)
+        pool, children = _bred(gens, state, params)
+        assert np.all(rows_in(children, pool)), opts
     # a mutation rate above 0 does make new genomes
-    eng, params, state = setup(elitism=2, crossover="none", mutation_rate=0.5)
-    new, _ = _jit(eng.tell)(state, sphere(state.population), {}, None, params)
-    assert not np.any(rows_in(np.asarray(new.population), pool_of(state)))
+    gens, params, state = setup(elitism=2, crossover="none", mutation_rate=0.5)
+    pool, children = _bred(gens, state, params)
+    assert not np.any(rows_in(children, pool))
 
 
 def test_traced_blx_alpha_changes_the_children():
     # wide bounds, so that no child is reflected: with alpha 0 every gene lies within the pool's range
-    eng = Engine(GAOptions(crossover_rate=1.0).structure(N, G), np.full(G, -1e3), np.full(G, 1e3), ONES,
-                 from_score(sphere))  # fmt: skip
-    state = eng.init(jax.random.PRNGKey(0), population())
-    tell = jax.jit(eng.tell)
+    ga = GA(GAOptions(crossover_rate=1.0).structure(N, G), np.full(G, -1e3), np.full(G, 1e3), ONES)
+    gens = Generations(ga, SPHERE)
+    state = gens.init(jax.random.PRNGKey(0), population(), None)
     children = {}
     for alpha in (0.0, 2.0):
         params = GAOptions(crossover_rate=1.0, mutation_rate=0.0, blx_alpha=alpha).params(G)
-        children[alpha] = np.asarray(tell(state, sphere(state.population), {}, None, params)[0].population)
-    pool = pool_of(state)
+        pool, children[alpha] = _bred(gens, state, params)
     assert np.all(children[0.0] >= pool.min(0)) and np.all(children[0.0] <= pool.max(0))
     assert np.any(children[2.0] < pool.min(0)) or np.any(children[2.0] > pool.max(0))
     assert not np.array_equal(children[0.0], children[2.0])
-    assert tell._cache_size() == 1  # alpha is traced: one program
+    assert _jit(ga.ask)._cache_size() == 1  # alpha is traced: one program
 
 
 def test_traced_params_share_one_compiled_program():
@@ -399,22 +466,22 @@ def test_traced_params_share_one_compiled_program():
         traces.append(genomes.shape)  # runs once per trace (each compile traces the scan body)
         return sphere(genomes), {}, None
 
-    eng = Engine(GAOptions().structure(N, G), LOWER, UPPER, ONES, evaluate)
-    state = eng.init(jax.random.PRNGKey(0), population())
+    gens = Generations(GA(GAOptions().structure(N, G), LOWER, UPPER, ONES), Scored(evaluate))
+    state = gens.init(jax.random.PRNGKey(0), population(), None)
     p1 = GAOptions(mutation_rate=0.1, mutation_scale=0.5, blx_alpha=0.0).params(G)
     p2 = GAOptions(mutation_rate=0.9, mutation_scale=2.0, blx_alpha=1.0).params(G)
     before = len(traces)
-    a = eng.run(state, p1, None, k=4)
+    a = gens.run(state, p1, None, k=4)
     once = len(traces)
     assert once > before
-    b = eng.run(state, p2, None, k=4)
-    assert len(traces) == once and eng.run._cache_size() == 1
-    assert not np.array_equal(np.asarray(a[0].population), np.asarray(b[0].population))
+    b = gens.run(state, p2, None, k=4)
+    assert len(traces) == once and gens.run._cache_size() == 1
+    assert not np.array_equal(np.asarray(a[0].ga.pool.genomes), np.asarray(b[0].ga.pool.genomes))
     # a static change (the chunk length) does compile again: the counters count
-    eng.run(state, p1, None, k=5)
-    assert len(traces) > once and eng.run._cache_size() == 2
+    gens.run(state, p1, None, k=5)
+    assert len(traces) > once and gens.run._cache_size() == 2
     # ahead of time: one executable for both params, giving what run gives
-    c1, c2 = eng.compile(state, p1, None, 4), eng.compile(state, p2, None, 4)
+    c1, c2 = gens.compile(state, p1, None, 4), gens.compile(state, p2, None, 4)
     assert c1 is c2
     assert_trees_equal(c1(state, p1, None), a)
     assert_trees_equal(c2(state, p2, None), b)
@@ -433,6 +500,12 @@ def test_options_split_into_structure_and_params():
     assert all(leaf.dtype == jnp.float32 and leaf.shape == () for leaf in jax.tree_util.tree_leaves(p))
     s = GAOptions(selection="truncation", truncation_fraction=0.25, elitism=1).structure(20, G)
     assert (s.truncation_count, s.children, s.elitism) == (5, 19, 1)
+    # one field list: every option is static or traced, by its own marking
+    assert set(GAOptions.traced_names()) == {"crossover_rate", "blx_alpha", "mutation_rate", "mutation_scale",
+                                             "sigma_min", "sigma_max"}  # fmt: skip
+    assert set(p.values) == {*GAOptions.traced_names(), "tau_common", "tau_gene"}
+    with pytest.raises(AttributeError):
+        s.mutation_rate  # noqa: B018  a traced option is not part of the structure
 
 
 # ---------------------------------------------------------------- bounds
@@ -466,13 +539,14 @@ def test_reflect_folds_back():
 
 def test_population_stays_in_bounds_under_wild_mutation():
     lower, upper = np.arange(G) * 1.0, np.arange(G) * 1.0 + 0.5
-    eng = Engine(GAOptions(elitism=2).structure(N, G), lower, upper, ONES, from_score(sphere))
+    gens = Generations(GA(GAOptions(elitism=2).structure(N, G), lower, upper, ONES), SPHERE)
     params = GAOptions(mutation_rate=1.0, mutation_scale=50.0, blx_alpha=3.0).params(G)
-    state = eng.init(jax.random.PRNGKey(0), jnp.full((N, G), 100.0))  # initial population out of bounds
-    assert np.all(np.asarray(state.population) <= eng.upper) and np.all(np.asarray(state.elites.genomes) <= eng.upper)
-    state, _ = eng.run(state, params, None, k=5)
-    for pop in (np.asarray(state.population), np.asarray(state.elites.genomes)):
-        assert np.all(pop >= eng.lower) and np.all(pop <= eng.upper)
+    state = gens.init(jax.random.PRNGKey(0), jnp.full((N, G), 100.0), None)  # initial population out of bounds
+    assert np.all(np.asarray(state.ga.start) <= upper) and np.all(np.asarray(state.ga.elites.genomes) <= upper)
+    state, _ = gens.run(state, params, None, k=5)
+    children = ask(gens, state.ga, params)[0]
+    for pop in (np.asarray(children), np.asarray(state.ga.elites.genomes), np.asarray(state.ga.pool.genomes)):
+        assert np.all(pop >= lower) and np.all(pop <= upper)
 
 
 # ---------------------------------------------------------------- diversity and genes on a bound
@@ -490,9 +564,9 @@ def test_diversity_of_a_uniform_pool():
     assert abs(float(spread) - expect) < 5 * 0.129 / np.sqrt(n * 6)
     assert float(on) < 0.01  # the two no-range genes (always on their bound) are left out
     # the same through tell's stats: the pool is the elites and the evaluated batch
-    eng = Engine(GAOptions(elitism=4).structure(n, G), lower, upper, ONES, from_score(sphere))
-    state = eng.init(jax.random.PRNGKey(1), pool)
-    _, st_ = jax.jit(eng.tell)(state, sphere(state.population), {}, None, GAOptions().params(G))
+    ga = GA(GAOptions(elitism=4).structure(n, G), lower, upper, ONES)
+    state = ga.init(jax.random.PRNGKey(1), pool)
+    _, st_ = jax.jit(ga.tell)(jax.random.PRNGKey(0), state.start, sphere(state.start), state, GAOptions().params(G))
     assert float(st_.diversity) == pytest.approx(float(spread), rel=1e-5)
     assert float(st_.on_bound) == pytest.approx(float(on), abs=1e-6)
 
@@ -532,10 +606,10 @@ def test_hall_of_fame_is_distinct_and_sorted():
 
 
 def test_elites_do_not_fill_the_hall_of_fame_with_copies():
-    eng, params, state = setup(elitism=4, hall_of_fame=6)
-    state, _ = eng.run(state, params, None, k=10)
-    g = np.asarray(state.hall_of_fame.genomes)
-    f = np.asarray(state.hall_of_fame.fitness)
+    gens, params, state = setup(elitism=4, hall_of_fame=6)
+    state, _ = gens.run(state, params, None, k=10)
+    g = np.asarray(state.ga.hall_of_fame.genomes)
+    f = np.asarray(state.ga.hall_of_fame.fitness)
     assert np.all(np.isfinite(f)) and np.all(np.diff(f) <= 0)
     assert len({tuple(r) for r in g}) == len(g)
     np.testing.assert_allclose(np.asarray(sphere(jnp.asarray(g))), f, rtol=1e-6)
@@ -544,27 +618,28 @@ def test_elites_do_not_fill_the_hall_of_fame_with_copies():
 def test_host_hall_of_fame_is_left_to_the_caller():
     scan, params, s0 = setup()
     host, _, h0 = setup(host=True)
-    a, sa = scan.run(s0, params, None, k=5)
-    b, sb = host.run(h0, params, None, k=5)
-    np.testing.assert_array_equal(np.asarray(b.hall_of_fame.fitness), -np.inf)  # untouched
-    np.testing.assert_array_equal(np.asarray(sb.best_ever), -np.inf)
-    assert np.all(np.isfinite(np.asarray(a.hall_of_fame.fitness)))
-    # the hall of fame never feeds selection: the populations are the same
-    np.testing.assert_array_equal(np.asarray(a.population), np.asarray(b.population))
-    np.testing.assert_array_equal(np.asarray(a.elites.genomes), np.asarray(b.elites.genomes))
-    np.testing.assert_array_equal(np.asarray(sa.best), np.asarray(sb.best))
+    a, ra = scan.run(s0, params, None, k=5)
+    b, rb = host.run(h0, params, None, k=5)
+    np.testing.assert_array_equal(np.asarray(b.ga.hall_of_fame.fitness), -np.inf)  # untouched
+    np.testing.assert_array_equal(np.asarray(rb.ga.best_ever), -np.inf)
+    assert np.all(np.isfinite(np.asarray(a.ga.hall_of_fame.fitness)))
+    # the hall of fame never feeds selection: the pools are the same
+    np.testing.assert_array_equal(np.asarray(a.ga.pool.genomes), np.asarray(b.ga.pool.genomes))
+    np.testing.assert_array_equal(np.asarray(a.ga.elites.genomes), np.asarray(b.ga.elites.genomes))
+    np.testing.assert_array_equal(np.asarray(ra.ga.best), np.asarray(rb.ga.best))
 
 
 # ---------------------------------------------------------------- determinism and sweeps
 
 
 def test_same_key_same_result():
-    eng, params, state = setup(self_adaptive=True)
-    a = eng.run(state, params, None, k=6)
+    gens, params, state = setup(self_adaptive=True)
+    a = gens.run(state, params, None, k=6)
     _, _, again = setup(self_adaptive=True)
-    assert_trees_equal(a, eng.run(again, params, None, k=6))
+    assert_trees_equal(a, gens.run(again, params, None, k=6))
     _, _, other = setup(self_adaptive=True, seed=1)
-    assert not np.array_equal(np.asarray(eng.run(other, params, None, k=6)[0].population), np.asarray(a[0].population))
+    assert not np.array_equal(np.asarray(gens.run(other, params, None, k=6)[0].ga.pool.genomes),
+                              np.asarray(a[0].ga.pool.genomes))  # fmt: skip
 
 
 def _stack(trees):
@@ -572,15 +647,15 @@ def _stack(trees):
 
 
 def test_vmapped_states_and_params_match_each_alone():
-    eng, _, _ = setup(elitism=2, self_adaptive=True)
+    gens, _, _ = setup(elitism=2, self_adaptive=True)
     states = [setup(elitism=2, self_adaptive=True, seed=s)[2] for s in (1, 2, 3)]
     params = [
         GAOptions(mutation_rate=r, mutation_scale=m, blx_alpha=x, sigma_max=sm).params(G)
         for r, m, x, sm in ((0.1, 0.5, 0.0, 10.0), (0.5, 1.0, 0.5, 2.0), (1.0, 3.0, 2.0, 5.0))
     ]
     # one generation from generation 0, and one more from there (the elites then carry a fitness)
-    step = jax.jit(eng.step)
-    vstep = jax.jit(jax.vmap(eng.step, in_axes=(0, 0, None)))
+    step = jax.jit(gens.step)
+    vstep = jax.jit(jax.vmap(gens.step, in_axes=(0, 0, None)))
     vs, vstats = vstep(_stack(states), _stack(params), None)
     vs2, vstats2 = vstep(vs, _stack(params), None)
     for i, (s, p) in enumerate(zip(states, params, strict=True)):
@@ -589,10 +664,10 @@ def test_vmapped_states_and_params_match_each_alone():
         pick = lambda t: jax.tree_util.tree_map(lambda x: x[i], t)  # noqa: B023
         assert_trees_equal((pick(vs), pick(vstats)), (one, st1))
         assert_trees_equal((pick(vs2), pick(vstats2)), (two, st2))
-    assert not np.array_equal(np.asarray(vs2.population[0]), np.asarray(vs2.population[1]))
+    assert not np.array_equal(np.asarray(vs2.ga.pool.genomes[0]), np.asarray(vs2.ga.pool.genomes[1]))
     # the sweep's ahead-of-time chunk (batched, vmapped k-generation scans): the same two generations
-    chunk = eng.compile(_stack(states), _stack(params), None, 2, batched=True)
-    assert eng.compile(_stack(states), _stack(params), None, 2, batched=True) is chunk
+    chunk = gens.compile(_stack(states), _stack(params), None, 2, batched=True)
+    assert gens.compile(_stack(states), _stack(params), None, 2, batched=True) is chunk
     bs, bstats = chunk(_stack(states), _stack(params), None)
     assert_trees_equal(bs, vs2)
     assert_trees_equal(bstats, jax.tree_util.tree_map(lambda x, y: jnp.stack([x, y], axis=1), vstats, vstats2))
@@ -613,14 +688,14 @@ def test_bad_options_name_the_key():
     with pytest.raises(ConfigError, match=r"ga\.truncation_fraction"):
         GAOptions(selection="truncation", truncation_fraction=0.01).structure(8, G)
     with pytest.raises(ConfigError, match="elitism"):
-        Engine(Structure(population=4, genes=G, elitism=4), LOWER, UPPER, ONES, from_score(sphere))
+        GA(Structure(4, G, GAOptions(elitism=4)), LOWER, UPPER, ONES)
     with pytest.raises(ConfigError, match="bounds"):
-        Engine(_structure(), np.full(G, np.inf), np.full(G, 1.0), ONES, from_score(sphere))
+        GA(_structure(), np.full(G, np.inf), np.full(G, 1.0), ONES)
     with pytest.raises(ShapeError):
-        Engine(_structure(), np.zeros(G - 1), np.ones(G - 1), np.ones(G - 1), from_score(sphere))
-    eng, _, _ = setup()
+        GA(_structure(), np.zeros(G - 1), np.ones(G - 1), np.ones(G - 1))
+    gens, _, _ = setup()
     with pytest.raises(ShapeError, match="initial population"):
-        eng.init(jax.random.PRNGKey(0), jnp.zeros((N + 1, G)))
+        gens.ga.init(jax.random.PRNGKey(0), jnp.zeros((N + 1, G)))
 
 
 def test_make_params_are_float32_scalars():

@@ -176,12 +176,12 @@ def mtimes(folder: Path) -> dict[str, int]:
 
 @pytest.fixture(autouse=True, scope="module")
 def _keep_compiled_programs():
-    """The sweep runner frees every compiled program after each group (`run_loop.clear_engines`,
+    """The sweep runner frees every compiled program after each group (`run_loop.clear_programs`,
     `jax.clear_caches`: a long CPU sweep would run out of memory mappings, tests/conftest.py); this
     module holds a handful, so it keeps them: a group, a run alone or a replay after another finds
     the re-simulation compiled (~20 s each here). conftest frees them after the module."""
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(run_loop, "clear_engines", lambda: None)
+        mp.setattr(run_loop, "clear_programs", lambda: None)
         mp.setattr(jax, "clear_caches", lambda: None)
         yield
 
