@@ -16,9 +16,8 @@ from mjx_biped.errors import ConfigError
 from mjx_biped.registry import Registry
 from mjx_biped.sim.episode import EpisodeConfig, Metrics
 
-_MODULES = ("standing", "standing_torque", "walking", "walking_cost", "walking_speed")
 WORST = -jnp.inf
-_REGISTRY = Registry("fitness", _MODULES, "fitness", "fitness.name")
+_REGISTRY = Registry("fitness", "fitness", "fitness.name")  # every module of the package but this one
 REGISTRY = _REGISTRY.classes  # name -> class, filled as the modules are imported
 register = _REGISTRY.register
 _load_all = _REGISTRY.load_all
@@ -34,6 +33,9 @@ class Fitness(abc.ABC):
 
     name: str = ""
     default_weights: Mapping[str, float] = {}
+    # a fitness that only measures departures from standing still: the biped starts at rest at its
+    # standing equilibrium, so with nothing pushing it every controller that holds it scores alike
+    needs_push: bool = False
 
     def __init__(self, weights: Mapping[str, float]):
         unknown = set(weights) - set(self.default_weights)

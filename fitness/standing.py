@@ -80,6 +80,8 @@ STANDING_WEIGHTS = {"time": 10.0, "pose": 1.0, "velocity": 0.1, "com": 0.0, "set
 class Standing(Fitness):
     """Stand as long as possible, close to the standing pose, moving little (the seed's t, p, v)."""
 
+    needs_push = True  # at rest, every controller that holds the pose scores alike
+
     default_weights = STANDING_WEIGHTS
 
     def terms(self, m: Metrics, cfg: EpisodeConfig) -> dict[str, jnp.ndarray]:

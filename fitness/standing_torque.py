@@ -29,6 +29,8 @@ def torque_term(m: Metrics, cfg: EpisodeConfig) -> jnp.ndarray:
 class StandingTorque(Fitness):
     """Stand long, still and upright, with as little torque as possible."""
 
+    needs_push = True  # at rest, every controller that holds the pose scores alike
+
     default_weights = {**STANDING_WEIGHTS, "torque": 1e-4}
 
     def terms(self, m: Metrics, cfg: EpisodeConfig) -> dict[str, jnp.ndarray]:

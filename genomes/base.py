@@ -17,8 +17,7 @@ from mjx_biped.errors import ConfigError
 from mjx_biped.registry import Registry
 from mjx_biped.sim.controllers import Controller
 
-_MODULES = ("pd", "lqr", "staged_linear", "staged_pd", "trajectory_pd", "gait")
-_REGISTRY = Registry("genomes", _MODULES, "encoder", "genome.encoder")
+_REGISTRY = Registry("genomes", "encoder", "genome.encoder")  # every module of the package but this one
 REGISTRY = _REGISTRY.classes  # name -> class, filled as the modules are imported
 register = _REGISTRY.register
 _load_all = _REGISTRY.load_all

@@ -6,7 +6,7 @@
 Runs the sweep's members split over 4 devices and over 1, and its first member alone with its
 population split over 4 devices (against that member of the one-device sweep), and prints one
 JSON object: the devices JAX sees, the placement of every compiled chunk's inputs (as compiled and
-as passed), and for each pair the history columns, champions, final GA state leaves and
+as passed), and for each pair the history columns, champions, final run state leaves and
 champion.json keys that are not bit-identical, with the largest absolute and relative difference
 of each differing column. The sweep runner's freeing of compiled programs after each group is
 turned off (this process compiles only four).
@@ -22,35 +22,37 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from mjx_biped.ga.engine import Engine
 from mjx_biped.problem.history import TIMING
 from mjx_biped.run import loop as run_loop
 from mjx_biped.run import sharding
+from mjx_biped.run.generation import Generations
 from mjx_biped.run.member import MemberRun
 from mjx_biped.sweep import spec
 from mjx_biped.sweep.runner import SweepOptions, run_sweep
 
 PLACEMENTS: list[dict] = []
-_compile = Engine.compile
+_compile = Generations.compile
 
 
 def _spy(self, state, params, context, k, batched=False):
-    """Engine.compile, recording where the population is: as passed and as the compiled program takes it."""
+    """Generations.compile, recording where the pool is: as passed and as the compiled program takes it,
+    and whether the program splits its children over the devices."""
     fn = _compile(self, state, params, context, k, batched)
-    compiled_state = fn.input_shardings[0][0]  # (args, kwargs) -> args[0]: the GA state's shardings
+    compiled_state = fn.input_shardings[0][0]  # (args, kwargs) -> args[0]: the run state's shardings
+    pool = state.ga.pool.genomes
     PLACEMENTS.append({
         "batched": batched,
-        "members": int(state.population.shape[0]) if batched else None,
-        "arg_devices": len(state.population.sharding.device_set),
-        "arg_split": not state.population.sharding.is_fully_replicated,
-        "compiled_devices": len(compiled_state.population.device_set),
-        "compiled_split": not compiled_state.population.is_fully_replicated,
-        "shards": sorted({s.data.shape for s in state.population.addressable_shards}),
+        "members": int(pool.shape[0]) if batched else None,
+        "arg_devices": len(pool.sharding.device_set),
+        "arg_split": not pool.sharding.is_fully_replicated,
+        "compiled_devices": len(compiled_state.ga.pool.genomes.device_set),
+        "children_split": self.constrain is not None,
+        "shards": sorted({s.data.shape for s in pool.addressable_shards}),
     })  # fmt: skip
     return fn
 
 
-Engine.compile = _spy
+Generations.compile = _spy
 run_loop.clear_programs = jax.clear_caches = lambda: None  # keep the re-simulation compiled across runs
 
 
@@ -64,7 +66,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 def compare(a, b) -> dict:
     """What differs between two RunResults: the history's columns (largest differences, and whether they
-    are within rtol = atol = 1e-6), champions, GA state leaves, champion.json keys."""
+    are within rtol = atol = 1e-6), champions, run state leaves, champion.json keys."""
     cols = {}
     for k in a.history.columns:
         if k in TIMING:
@@ -105,17 +107,19 @@ def main(sweep_path: str, out: str) -> dict:
     report["sweep"] = {name: compare(r4.results[name], r1.results[name]) for name in r4.results}
 
     exp = sweep1.members[0].experiment
-    engine = run_loop.engine_for(exp)
-    children = engine.structure.children
-
+    settings, problem = exp.settings(), exp.problem()
+    one = run_loop.generations_for(settings, problem)
+    # the same program with its children split over the devices (a program of its own)
+    mesh = sharding.mesh(4)
+    split = Generations(one.ga, problem, constrain=sharding.children(mesh))
+    report["children"] = split.structure.children
     # the unsharded reference is the same member of the one-device sweep (a group's member equals its
     # run alone bit for bit: tests/test_sweep_run.py), which saves compiling a fifth program
-    run = MemberRun(exp, out_dir / "population4", engine, run_loop.context_for(exp))
+    run = MemberRun(settings, problem, out_dir / "population4", split, problem.context)
     n0 = len(PLACEMENTS)
-    split = run_loop.run_group([run], batched=False, shard=sharding.population(sharding.mesh(4), children))[0]
-    report["children"] = children
+    res = run_loop.run_group([run], batched=False, shard=sharding.replicated(mesh), generations=split)[0]
     report["population_placements"] = PLACEMENTS[n0:]
-    report["population"] = compare(split, r1.results[sweep1.members[0].name])
+    report["population"] = compare(res, r1.results[sweep1.members[0].name])
     return report
 
 

@@ -5,23 +5,29 @@ from __future__ import annotations
 import zipfile
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
 from mjx_biped.errors import LogError
-from mjx_biped.ga import Engine, GAOptions, from_score
+from mjx_biped.ga import GA, GAOptions
 from mjx_biped.problem.history import History
+from mjx_biped.problem.toy import ToyProblem
 from mjx_biped.run import checkpoint
+from mjx_biped.run.generation import Generations
 
 G = 5
+TOY = ToyProblem(G, target=0.0)
+CTX = TOY.context()
+
+
+def generations(n: int) -> Generations:
+    structure = GAOptions(self_adaptive=True).structure(n, G)
+    return Generations(GA(structure, np.full(G, -3.0), np.full(G, 3.0), np.ones(G)), TOY)
 
 
 @pytest.fixture(scope="module")
-def eng() -> Engine:
-    score = from_score(lambda g: -jnp.sum(g**2, axis=1))
-    structure = GAOptions(self_adaptive=True).structure(12, G)
-    return Engine(structure, np.full(G, -3.0), np.full(G, 3.0), np.ones(G), score)
+def eng() -> Generations:
+    return generations(12)
 
 
 P = GAOptions(self_adaptive=True).params(G)
@@ -32,8 +38,9 @@ def run_meta(generation: int, **extra) -> dict:
     return {"generation": generation, "fingerprint": "abc", "wall_s": 1.5, "name": "t", **extra}
 
 
-def start(eng: Engine, n: int = 12):
-    return eng.init(jax.random.PRNGKey(7), jax.random.uniform(jax.random.PRNGKey(8), (n, G), minval=-3, maxval=3))
+def start(eng: Generations, n: int = 12):
+    pop = jax.random.uniform(jax.random.PRNGKey(8), (n, G), minval=-3, maxval=3)
+    return eng.init(jax.random.PRNGKey(7), pop, CTX)
 
 
 def leaves_equal(a, b) -> None:
@@ -43,7 +50,7 @@ def leaves_equal(a, b) -> None:
 
 
 def test_round_trip_is_exact(eng, tmp_path):
-    state, stats = eng.run(start(eng), P, None, k=3)
+    state, stats = eng.run(start(eng), P, CTX, k=3)
     hist = History()
     hist.extend(jax.device_get(stats), 123.0, np.arange(3.0))
     path = checkpoint.save(checkpoint.path_for(tmp_path, 3), state, hist.arrays(), run_meta(3, x="y"))
@@ -58,23 +65,25 @@ def test_round_trip_is_exact(eng, tmp_path):
 
 
 def test_resume_equals_uninterrupted(eng, tmp_path):
-    full, full_stats = eng.run(start(eng), P, None, k=6)
-    half, half_stats = eng.run(start(eng), P, None, k=3)
+    full, full_stats = eng.run(start(eng), P, CTX, k=6)
+    half, half_stats = eng.run(start(eng), P, CTX, k=3)
     hist = History()
     hist.extend(jax.device_get(half_stats), 1.0, np.arange(3.0))
     path = checkpoint.save(checkpoint.path_for(tmp_path, 3), half, hist.arrays(), run_meta(3))
     restored, _, _ = checkpoint.load(path, start(eng))
-    rest, rest_stats = eng.run(restored, P, None, k=3)
+    rest, rest_stats = eng.run(restored, P, CTX, k=3)
     leaves_equal(rest, full)
     np.testing.assert_array_equal(
-        np.concatenate([np.asarray(half_stats.best), np.asarray(rest_stats.best)]), np.asarray(full_stats.best)
+        np.concatenate([np.asarray(half_stats.ga.best), np.asarray(rest_stats.ga.best)]), np.asarray(full_stats.ga.best)
     )
 
 
 def test_foreign_or_damaged_checkpoints_are_refused(eng, tmp_path):
     path = checkpoint.save(tmp_path / "gen_000001.npz", start(eng), {}, run_meta(0))
-    bigger = Engine(GAOptions(self_adaptive=True).structure(20, G), eng.lower, eng.upper, eng.sigma, eng.evaluate)
-    with pytest.raises(LogError, match=r"state\.population is float32\[10, 5\], the experiment needs float32\[18, 5\]"):
+    bigger = generations(20)
+    with pytest.raises(
+        LogError, match=r"state\.ga\.pool\.genomes is float32\[12, 5\], the experiment needs float32\[20, 5\]"
+    ):
         checkpoint.load(path, start(bigger, n=20))
     damaged = tmp_path / "damaged.npz"
     damaged.write_bytes(path.read_bytes()[:200])
@@ -137,7 +146,7 @@ def test_npy_renamed_or_corrupt_compressed_archive_is_refused(eng, tmp_path):
 @pytest.fixture(scope="module")
 def ran(eng):
     """A state after 3 generations and the history `run_evolution` would checkpoint with it."""
-    state, stats = eng.run(start(eng), P, None, k=3)
+    state, stats = eng.run(start(eng), P, CTX, k=3)
     hist = History()
     hist.extend(jax.device_get(stats), 1.0, np.arange(3.0))
     return state, hist.arrays()

@@ -8,22 +8,22 @@ import shutil
 
 import jax
 import pytest
-from test_evolve import TINY
+from test_run_loop import TOY
 
 from mjx_biped import provenance
 from mjx_biped.cli.main import main
-from mjx_biped.ga.engine import Engine
 from mjx_biped.problem import experiment
+from mjx_biped.problem.toy import ToyProblem
 from mjx_biped.run import checkpoint
 from mjx_biped.run import loop as run_loop
-from mjx_biped.run import resume as resume_checks
 from mjx_biped.run.folder import RunDir
+from mjx_biped.run.generation import Generations
 
 
 @pytest.fixture(scope="module")
 def tiny_file(tmp_path_factory):
     p = tmp_path_factory.mktemp("exp") / "tiny.toml"
-    p.write_text(TINY)
+    p.write_text(TOY)
     return p
 
 
@@ -57,7 +57,7 @@ def test_a_finished_run_of_other_code_or_config_is_not_taken_for_it(finished, ti
     before = files(out)
     assert evolve(tiny_file, out, "--set", "ga.elitism=3") == 2
     assert "already holds a run of another config; replace it: add --overwrite" in capsys.readouterr().err
-    monkeypatch.setattr(resume_checks, "digest", lambda exp: "0" * 16)
+    monkeypatch.setattr(ToyProblem, "code_digest", lambda self: "0" * 16)
     assert evolve(tiny_file, out) == 2
     assert "complete, but written by other simulation or fitness code" in capsys.readouterr().err
     assert files(out) == before
@@ -72,28 +72,28 @@ def test_an_interrupt_during_compile_leaves_a_folder_a_rerun_and_resume_handle(
 ):
     out = tmp_path / "cut"
     with monkeypatch.context() as m:
-        m.setattr(Engine, "compile", _interrupt)
+        m.setattr(Generations, "compile", _interrupt)
         assert evolve(tiny_file, out) == 130
     err = capsys.readouterr().err
     assert f"nothing saved; start again with: mjx-biped evolve {tiny_file} --quiet --no-mcap --out {out}" in err
     assert [p.name for p in out.iterdir()] == ["config.toml"]
     assert evolve(tiny_file, out) == 0  # the plain rerun the hint names
-    assert checkpoint.generations(out / "checkpoints")[-1] == 4
+    assert checkpoint.generations(out / "checkpoints")[-1] == 6
     cut2 = tmp_path / "cut2"
     with monkeypatch.context() as m:
-        m.setattr(Engine, "compile", _interrupt)
+        m.setattr(Generations, "compile", _interrupt)
         assert evolve(tiny_file, cut2) == 130
     capsys.readouterr()
     assert main(["evolve", str(tiny_file), "--out", str(cut2), "--no-mcap", "--resume"]) == 0
     assert "holds no checkpoint (stopped before its first generation): starting afresh" in capsys.readouterr().out
-    assert files(cut2)["history.csv"].count(b"\n") == 5
+    assert files(cut2)["history.csv"].count(b"\n") == 7
 
 
 def test_an_interrupt_after_a_checkpoint_names_the_resume_command(finished, tiny_file, tmp_path, capsys):
     out = tmp_path / "run"
     shutil.copytree(finished, out)
     (out / "summary.json").unlink()
-    checkpoint.path_for(out / "checkpoints", 4).unlink()  # back at generation 2: unfinished
+    checkpoint.path_for(out / "checkpoints", 6).unlink()  # back at generation 4: unfinished
     assert evolve(tiny_file, out) == 2
     assert f"holds this run, unfinished; continue it: mjx-biped evolve {tiny_file} --resume --quiet" in (
         capsys.readouterr().err
@@ -103,8 +103,10 @@ def test_an_interrupt_after_a_checkpoint_names_the_resume_command(finished, tiny
 
 def _without_digest(path, exp) -> None:
     """Write the checkpoint again as a checkpoint of before code digests (no meta.code_sha256)."""
+    settings, problem = exp.settings(), exp.problem()
     k_init, k_ga = jax.random.split(jax.random.PRNGKey(exp.seed))
-    template = run_loop.engine_for(exp).init(k_ga, exp.initial_population(k_init), run_loop.context_for(exp))
+    pop = problem.initial_population(k_init, exp.population)
+    template = run_loop.generations_for(settings, problem).init(k_ga, pop, problem.context())
     state, history, meta = checkpoint.load(path, template)
     meta = {k: v for k, v in meta.items() if k not in ("format", "code_sha256")}
     checkpoint.save(path, state, history, meta)
@@ -113,11 +115,11 @@ def _without_digest(path, exp) -> None:
 def test_resume_refuses_changed_or_unknown_code_unless_allowed(finished, tiny_file, tmp_path, capsys, monkeypatch):
     out = tmp_path / "run"
     shutil.copytree(finished, out)
-    last = checkpoint.path_for(out / "checkpoints", 4)
+    last = checkpoint.path_for(out / "checkpoints", 6)
     exp = experiment.load(tiny_file)
-    assert checkpoint.peek(last)[0]["code_sha256"] == resume_checks.digest(exp)
+    assert checkpoint.peek(last)[0]["code_sha256"] == exp.problem().code_digest()
     with monkeypatch.context() as m:
-        m.setattr(resume_checks, "digest", lambda exp: "f" * 16)
+        m.setattr(ToyProblem, "code_digest", lambda self: "f" * 16)
         assert evolve(tiny_file, out, "--resume") == 2
     err = capsys.readouterr().err
     assert "--resume: the simulation or fitness code changed since the checkpoint" in err and "f" * 16 in err
@@ -152,7 +154,7 @@ def _another_setting(monkeypatch, **changed):
 def test_resume_refuses_another_setting_unless_allowed(finished, tiny_file, tmp_path, capsys, monkeypatch):
     out = tmp_path / "run"
     shutil.copytree(finished, out)
-    checkpoint.path_for(out / "checkpoints", 4).unlink()  # back at generation 2: unfinished
+    checkpoint.path_for(out / "checkpoints", 6).unlink()  # back at generation 4: unfinished
     before = files(out)
     isa = provenance.run_bits()["ga"]["cpu_isa"]
     with monkeypatch.context() as m:
@@ -167,16 +169,17 @@ def test_resume_refuses_another_setting_unless_allowed(finished, tiny_file, tmp_
         )
         assert "--allow-setting-change: the checkpoint" in capsys.readouterr().out
     # a finished run of another setting is not taken for this one
-    assert not RunDir(out).finished(experiment.load(tiny_file).toml(), resume_checks.digest(experiment.load(tiny_file)))
+    exp = experiment.load(tiny_file)
+    assert not RunDir(out).finished(exp.toml(), exp.problem().code_digest())
 
 
 def test_a_population_change_on_resume_is_a_config_error_before_any_compile(finished, tiny_file, tmp_path, capsys,
                                                                              monkeypatch):  # fmt: skip
     out = tmp_path / "run"
     shutil.copytree(finished, out)
-    monkeypatch.setattr(run_loop, "engine_for", lambda exp: pytest.fail("built an engine"))
+    monkeypatch.setattr(run_loop, "generations_for", lambda *a: pytest.fail("built a program"))
     assert evolve(tiny_file, out, "--resume", "--set", "run.population=32") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert (
-        err[-1].startswith("error: run.population: the checkpoint") and "holds 16 genomes, the experiment 32" in err[-1]
+        err[-1].startswith("error: run.population: the checkpoint") and "holds 12 genomes, the experiment 32" in err[-1]
     )

@@ -1,12 +1,13 @@
-"""`mjx-biped sweep` end to end on a tiny standing search (CPU, 3 generations of 12 or 8 genomes, 0.4 s episodes).
+"""`mjx-biped sweep` end to end on the toy problem (3 generations of 12 or 8 genomes: seconds).
 
-One sweep of six members is run once (module fixture) and reused: its members differ in a GA
-parameter, a fitness weight and a push force (all traced: one program) and in the population
-(static: a second program). Checked against it: each member run alone (bit-identical), the
-compiles (counted as XLA backend compiles through `jax.monitoring`), the grouping and report,
-an interrupted and resumed copy, the champion logs (replayed). Bad sweep files fail before
-anything compiles. Sharding over 4 forced CPU devices and `jax.distributed` over 2 local
-processes run in subprocesses (tests/sharded_sweep_check.py, tests/distributed_check.py).
+One sweep of six members is run once (module fixture) and reused: its members differ in two GA
+parameters and the toy's target (all traced: one program) and in the population (static: a
+second program). Checked against it: each member run alone (bit-identical), the compiles
+(counted as XLA backend compiles through `jax.monitoring`), the grouping and report, an
+interrupted and resumed copy. A biped sweep's members log champions that replay
+(tests/test_sweep_biped.py). Bad sweep files fail before anything compiles. Sharding over 4 forced
+CPU devices and `jax.distributed` over 2 local processes run in subprocesses
+(tests/sharded_sweep_check.py, tests/distributed_check.py).
 """
 
 from __future__ import annotations
@@ -23,14 +24,13 @@ from pathlib import Path
 import jax
 import numpy as np
 import pytest
-from test_evolve import assert_same_run, deterministic
+from test_run_loop import assert_same_run, deterministic
 
 from mjx_biped.cli.main import main
-from mjx_biped.ga.engine import Engine
-from mjx_biped.log import LOG_NAME
 from mjx_biped.problem import experiment
 from mjx_biped.problem.history import TIMING
 from mjx_biped.run import loop as run_loop
+from mjx_biped.run.generation import Generations
 from mjx_biped.sweep import report, spec
 from mjx_biped.sweep.progress import SweepProgress
 from mjx_biped.sweep.runner import SweepOptions, run_sweep
@@ -39,58 +39,52 @@ TESTS = Path(__file__).parent
 ROOT = TESTS.parent
 
 BASE = """
+problem = "toy"
+
 [run]
 seed = 0
 generations = 3
 population = 12
 
-[model]
-motor_limit = inf  # the seed's unlimited motors, as experiments/stand_ga_pd.toml
+[toy]
+genes = 6
+function = "rastrigin"
 
-[episode]
-duration = 0.4
-
-[disturbance]
-scenarios = [[{ force = 20000.0, start = 0.1, length = 0.001 }]]
-
-[genome]
-encoder = "pd"
-init = "random"
-
-[fitness]
-name = "standing"
+[log]
+interval = 1
+checkpoint_every = 2
 
 [ga]
 elitism = 4  # 8 children of 12: splits over 4 devices (tests/sharded_sweep_check.py)
 """
 
-PUSH = "[[{{ force = {:.1f}, start = 0.1, length = 0.001 }}]]"
-# m000 is the base; m002, m003, m005 each change one traced value (GA param, fitness weight, push
-# force); m001 and m004 have another population, so another program: groups [m000 m002 m003 m005], [m001 m004]
-SWEEP = f"""
+# m000 is the base; m002, m003, m005 each change one traced value (two GA params, the toy's target);
+# m001 and m004 have another population, so another program: groups [m000 m002 m003 m005], [m001 m004]
+SWEEP = """
 base = "base.toml"
 
 [zip]
 "run.population" = [12, 8, 12, 12, 8, 12]
 "ga.mutation_scale" = [0.5, 0.5, 1.0, 0.5, 1.0, 0.5]
-"fitness.weights.time" = [10.0, 10.0, 10.0, 5.0, 10.0, 10.0]
-"disturbance.scenarios" = [{", ".join(PUSH.format(f) for f in (2e4, 2e4, 2e4, 2e4, 1.5e4, 1.5e4))}]
+"toy.target" = [0.5, 0.5, 0.5, 0.2, 0.5, 0.5]
+"ga.blx_alpha" = [0.5, 0.5, 0.5, 0.5, 0.5, 0.1]
 """
 GROUPS = [["m000", "m002", "m003", "m005"], ["m001", "m004"]]
-VARIED = {"m002": "ga.mutation_scale", "m003": "fitness.weights.time", "m005": "disturbance.scenarios"}
+VARIED = {"m002": "ga.mutation_scale", "m003": "toy.target", "m005": "ga.blx_alpha"}
 
-# 4 members of one program for the 4-device subprocess: seeds x (GA param and push force)
-SHARDED_SWEEP = f"""
+# 4 members of one program for the 4-device subprocess: seeds x (GA param and target)
+SHARDED_SWEEP = """
 base = "base.toml"
 seeds = [0, 1]
 
 [zip]
 "ga.mutation_scale" = [0.5, 1.0]
-"disturbance.scenarios" = [{PUSH.format(2e4)}, {PUSH.format(1.5e4)}]
+"toy.target" = [0.5, 0.2]
 """
 
 COMPILE_EVENT = "/jax/core/compile/backend_compile_duration"  # jax._src.dispatch.BACKEND_COMPILE_EVENT
-CHUNKS = ("jit(_run)", "jit(<lambda>)")  # Engine.run (one run) and the vmapped chunk (a group)
+CHUNKS = ("jit(_run)", "jit(<lambda>)")  # Generations.run (one run) and the vmapped chunk (a group)
+ALONE = "jit(_alone)"  # the toy's re-simulation alone
 
 
 class Compiles:
@@ -234,28 +228,25 @@ def test_a_batched_member_equals_its_run_alone(swept, alone):
         assert not np.array_equal(other["fitness_mean"], base["fitness_mean"]), key
 
 
-def test_traced_changes_share_one_engine_and_one_compiled_chunk(swept, alone):
+def test_traced_changes_share_one_program_and_one_compiled_chunk(swept, alone):
     sweep, _, sweep_compiles, _ = swept
     exps = {m.name: m.experiment for m in sweep.members}
-    keys = {run_loop.program_key(exps[n]) for n in GROUPS[0]}
+    keys = {run_loop.program_key(exps[n].settings(), exps[n].problem()) for n in GROUPS[0]}
     assert len(keys) == 1
-    engine = run_loop.engine_for(exps["m000"])
-    assert all(run_loop.engine_for(exps[n]) is engine for n in GROUPS[0])
-    # one program per group, though group 1's members differ in a GA param, a weight and a push
+    gens = run_loop.generations_for(exps["m000"].settings(), exps["m000"].problem())
+    assert all(run_loop.generations_for(exps[n].settings(), exps[n].problem()) is gens for n in GROUPS[0])
+    # one program per group, though group 1's members differ in two GA params and the target
     assert sorted(n for n in sweep_compiles if n in CHUNKS) == ["jit(<lambda>)", "jit(<lambda>)"]
-    # run alone: the first member compiles the one-run chunk once; the others (a GA param, a weight,
-    # a push force changed) compile no chunk, and nothing but the host's re-simulation
-    # (evaluate.champion_episodes takes the objective, its weights included, as a static argument:
-    # one compile per weighting; none here, where the sweep compiled both and nothing is freed)
+    # run alone: the first member compiles the one-run chunk once; the others (a GA param, the target)
+    # compile no chunk, nor the re-simulation (its target is traced too)
     names = [n for n, _ in alone.items()]
     assert names[0] == "m000"
     assert [c for c in alone["m000"][1] if c in CHUNKS] == ["jit(_run)"]
     for n in names[1:]:
-        assert set(alone[n][1]) <= {"jit(champion_episodes)"}, (n, VARIED[n], alone[n][1])
-    assert sum(c == "jit(champion_episodes)" for n in names for c in alone[n][1]) <= 1  # m003's weight
-    one_run = [sig for sig in engine._compiled if sig[1] is False]  # Engine.compile's key: (k, batched, ...)
+        assert alone[n][1] == [], (n, VARIED[n], alone[n][1])
+    one_run = [sig for sig in gens._compiled if sig[1] is False]  # Generations.compile's key: (k, batched, ...)
     assert len(one_run) == 1
-    assert sweep_compiles.count("jit(champion_episodes)") <= 2  # two weightings in the sweep, whatever else varies
+    assert sweep_compiles.count(ALONE) <= 1  # one re-simulation program, whatever else varies
 
 
 def _variant(base: Path, *overrides: str):
@@ -269,22 +260,23 @@ def _variant(base: Path, *overrides: str):
         ("ga.mutation_rate=0.5", True),
         ("ga.crossover_rate=0.5", True),
         ("ga.blx_alpha=0.1", True),
-        ("fitness.weights.time=3.0", True),
-        ("disturbance.scenarios=[[{force=1000.0, start=0.2, length=0.01}]]", True),
+        ("toy.target=0.1", True),
         ("run.seed=7", True),
         ("run.population=8", False),
         ("ga.elitism=2", False),
         ("ga.selection='truncation'", False),
         ("ga.tournament_size=5", False),
-        ("episode.duration=0.5", False),
-        ("disturbance.scenarios=[[{force=1000.0}], [{force=2000.0}]]", False),  # 2 scenarios: another shape
+        ("toy.genes=5", False),
+        ("toy.function='sphere'", False),
     ],
 )
 def test_program_key_static_and_traced(sweep_file, override, same):
     base_path = sweep_file.parent / "base.toml"
     a, b = _variant(base_path), _variant(base_path, override)
-    assert (run_loop.program_key(a) == run_loop.program_key(b)) is same
-    assert (run_loop.engine_for(a) is run_loop.engine_for(b)) is (same or override.startswith("disturbance"))
+    key = lambda e: run_loop.program_key(e.settings(), e.problem())  # noqa: E731
+    assert (key(a) == key(b)) is same
+    program = lambda e: run_loop.generations_for(e.settings(), e.problem())  # noqa: E731
+    assert (program(a) is program(b)) is same
 
 
 def test_groups_run_one_after_another_and_the_report_lists_all(swept):
@@ -301,21 +293,13 @@ def test_groups_run_one_after_another_and_the_report_lists_all(swept):
                                                             for n in range(3)]  # fmt: skip
     assert all(i < starts[1] for i, line in gen_lines if line.startswith("group 1/2"))  # group 1 done first
     for name in GROUPS[1]:
-        assert result.results[name].state.population.shape == (8 - 4, 6)
+        assert result.results[name].state.ga.pool.genomes.shape == (8, 6)
     rows = report.rows(sweep)
     assert [r["member"] for r in rows] == [m.name for m in sweep.members]
     assert all(r["status"] == "complete" and r["generations_done"] == 3 for r in rows)
     md = (sweep.out / "sweep.md").read_text()
     assert all(f"| {m.name} |" in md for m in sweep.members)
     assert {p.name for p in result.written} >= {"sweep.md", "sweep.csv"}
-
-
-def test_each_member_logs_champions_that_replay(swept, capsys):
-    sweep = swept[0]
-    for m in sweep.members:
-        assert (sweep.out / m.name / LOG_NAME).is_file()
-        assert main(["replay", str(sweep.out / m.name)]) == 0, capsys.readouterr().out
-    capsys.readouterr()
 
 
 def test_an_interrupted_sweep_resumes_to_the_same_results(swept, tmp_path, capsys):
@@ -360,8 +344,8 @@ def no_compile(monkeypatch):
     def boom(*args, **kwargs):
         raise AssertionError("compiled before the sweep file was checked")
 
-    monkeypatch.setattr(run_loop, "engine_for", boom)
-    monkeypatch.setattr(Engine, "compile", boom)
+    monkeypatch.setattr(run_loop, "generations_for", boom)
+    monkeypatch.setattr(Generations, "compile", boom)
     monkeypatch.setattr(jax.stages.Lowered, "compile", boom)
 
 
@@ -401,7 +385,7 @@ def test_dry_run_lists_members_and_programs(tmp_path, capsys, no_compile):
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--dry-run"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0] == f"sw: 6 member(s) of {tmp_path / 'base.toml'} in 2 program(s) -> {tmp_path / 'out'}"
-    assert lines[1].startswith("  m000: run.population=12, ga.mutation_scale=0.5, fitness.weights.time=10.0, ")
+    assert lines[1].startswith("  m000: run.population=12, ga.mutation_scale=0.5, toy.target=0.5, ")
     assert [line.split(":")[0].strip() for line in lines[1:7]] == [f"m{i:03d}" for i in range(6)]
     assert lines[7:] == ["  program 1: m000, m002, m003, m005", "  program 2: m001, m004"]
     assert not (tmp_path / "out").exists()
@@ -428,17 +412,17 @@ def test_sharded_over_4_devices_equals_one_device(tmp_path):
     assert got["sweep_groups"] == [[["m000", "m001", "m002", "m003"]]] * 2
     (split,), (whole,) = got["sweep_placements"]
     assert split == {"batched": True, "members": 4, "arg_devices": 4, "arg_split": True, "compiled_devices": 4,
-                     "compiled_split": True, "shards": [[1, 8, 6]]}  # fmt: skip
+                     "children_split": False, "shards": [[1, 12, 6]]}  # fmt: skip
     assert whole["arg_devices"] == 1 and whole["compiled_devices"] == 1
     # whole members per device: nothing is reduced across devices, every number is bit-identical
     for name, diff in got["sweep"].items():
         assert diff == {"columns": {}, "champions": True, "state_differs": [], "champion_json": [],
                         "generations": [3, 3]}, name  # fmt: skip
-    # one run, its 8 children split 2 per device (the 4 elites replicated)
+    # one run, each generation's 8 children split 2 per device (the run state replicated)
     assert got["children"] == 8
     (split,) = got["population_placements"]
-    assert split == {"batched": False, "members": None, "arg_devices": 4, "arg_split": True, "compiled_devices": 4,
-                     "compiled_split": True, "shards": [[2, 6]]}  # fmt: skip
+    assert split == {"batched": False, "members": None, "arg_devices": 4, "arg_split": False, "compiled_devices": 4,
+                     "children_split": True, "shards": [[12, 6]]}  # fmt: skip
     pop = got["population"]  # against m000 of the one-device sweep (= m000 alone, unsharded)
     # bit for bit too: each genome's evaluation is its own (no library kernel whose blocking depends
     # on the batch: small_linalg, cpu_codegen), and the pool's statistics are summed in one fixed

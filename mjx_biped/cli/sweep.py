@@ -61,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
     if args.dry_run:
         shapes: dict = {}
         for m in sweep.members:
-            shapes.setdefault(program_key(m.experiment), []).append(m.name)
+            key = program_key(m.experiment.settings(), m.experiment.problem())
+            shapes.setdefault(key, []).append(m.name)
         print(
             f"{sweep.name}: {len(sweep.members)} member(s) of {sweep.base} in {len(shapes)} program(s) -> {sweep.out}"
         )

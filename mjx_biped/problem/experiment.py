@@ -46,9 +46,6 @@ from mjx_biped.sim.model import BipedConfig
 INITS = ("random", "manual_pd", "analytic_lqr", "file")
 PUSH_KEYS = {"force": None, "start": 1.0, "length": disturbance.SEED_LENGTH}
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
-# fitnesses that only measure departures from standing still: the biped starts at rest at its
-# standing equilibrium, so with nothing pushing it every controller that holds it scores alike
-NEEDS_PUSH = ("standing", "standing_torque")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -391,8 +388,10 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
 
 def warnings_for(exp: Experiment) -> list[str]:
     """One-line warnings about a valid experiment that cannot do what it is for (rank genomes)."""
+    if not isinstance(exp, Experiment):  # a toy: nothing to warn about
+        return []
     pushes = [p for sc in exp.config["disturbance"]["scenarios"] for p in sc]
-    if exp.objective.fitness.name in NEEDS_PUSH and not any(p["force"] and p["length"] for p in pushes):
+    if exp.objective.fitness.needs_push and not any(p["force"] and p["length"] for p in pushes):
         return [
             f"disturbance.scenarios: no scenario pushes the biped, and the {exp.objective.fitness.name!r} fitness "
             "scores every controller that keeps it standing at rest alike: it cannot rank them (add a push)"
@@ -410,6 +409,6 @@ def load(path: str | Path, overrides: Sequence[str] = ()) -> Experiment:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: damaged TOML: {e}") from None
     exp = resolve(apply_overrides(raw, parse_overrides(overrides)), name=p.stem)
-    for w in warnings_for(exp) if isinstance(exp, Experiment) else []:
+    for w in warnings_for(exp):
         print(f"warning: {w}", file=sys.stderr)
     return exp

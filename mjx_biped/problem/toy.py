@@ -14,6 +14,7 @@ without MCAP logs (a toy champion has no episodes to draw).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import math
 from collections.abc import Hashable
@@ -26,6 +27,7 @@ import numpy as np
 
 from mjx_biped.errors import ConfigError
 from mjx_biped.ga import GAOptions
+from mjx_biped.ga.stats import tree_sum
 from mjx_biped.problem.protocol import LogOptions, Problem, Resim, RunSettings
 from mjx_biped.problem.toml_text import to_toml
 
@@ -38,9 +40,10 @@ DEFAULTS = {
 
 
 def _f(function: str, d: jnp.ndarray) -> jnp.ndarray:
+    # sums in one fixed order (`tree_sum`): the same bits alone, in a batch or vmapped over sweep members
     if function == "sphere":
-        return jnp.sum(d**2, axis=-1)
-    return 10.0 * d.shape[-1] + jnp.sum(d**2 - 10.0 * jnp.cos(2 * jnp.pi * d), axis=-1)
+        return tree_sum(d**2, axis=-1)
+    return 10.0 * d.shape[-1] + tree_sum(d**2 - 10.0 * jnp.cos(2 * jnp.pi * d), axis=-1)
 
 
 class ToyProblem(Problem):
@@ -73,7 +76,7 @@ class ToyProblem(Problem):
     def evaluate(self, context: Any, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Any]:
         d = genomes - context["target"]
         f = _f(self.function, d)
-        return -f, {"distance": jnp.sqrt(jnp.sum(d**2, axis=-1)), "f": f}, None
+        return -f, {"distance": jnp.sqrt(tree_sum(d**2, axis=-1)), "f": f}, None
 
     def initial_population(self, key: jax.Array, n: int) -> jnp.ndarray:
         return jax.random.uniform(key, (n, self.genes), jnp.float32, -1.0, 1.0)
@@ -98,6 +101,11 @@ class ToyProblem(Problem):
         return hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
 
 
+@functools.partial(jax.jit, static_argnames="function")
+def _alone(context: Any, genome: jnp.ndarray, function: str) -> tuple:
+    return ToyProblem(genome.shape[0], function).evaluate(context, genome[None])
+
+
 class ToyResimulator:
     """One toy genome scored alone (its own one-genome program, as the biped's champion is)."""
 
@@ -105,10 +113,10 @@ class ToyResimulator:
         self.problem = problem
         self.recipe = (problem.genes, problem.function, problem.target, problem.name)
         self.program = hashlib.sha256(repr(self.recipe).encode()).hexdigest()[:16]
-        self._run = jax.jit(lambda ctx, g: problem.evaluate(ctx, g[None]))
 
     def __call__(self, genome: Any) -> Resim:
-        fit, terms, _ = jax.device_get(self._run(self.problem.context(), jnp.asarray(genome, jnp.float32)))
+        g = jnp.asarray(genome, jnp.float32)
+        fit, terms, _ = jax.device_get(_alone(self.problem.context(), g, self.problem.function))
         return Resim(float(fit[0]), {k: float(v[0]) for k, v in terms.items()}, None, None, self.program)
 
 
@@ -171,10 +179,12 @@ def resolve(raw: dict, name: str = "toy") -> ToyExperiment:
             raise ConfigError(f"{key}: out of range, got {dict(run, **toy, **log)[key.split('.')[1]]!r}")
     if toy["function"] not in FUNCTIONS:
         raise ConfigError(f"toy.function: {toy['function']!r}; valid: {', '.join(FUNCTIONS)}")
-    try:
-        ga = GAOptions(**raw.get("ga", {}))
-    except TypeError as e:
-        raise ConfigError(f"ga: {e}") from None
+    given = raw.get("ga", {})
+    unknown = sorted(set(given) - set(GAOptions.__dataclass_fields__)) if isinstance(given, dict) else []
+    if unknown or not isinstance(given, dict):
+        what = f"ga.{unknown[0]}: unknown key" if unknown else "ga: expected a table"
+        raise ConfigError(f"{what}; valid: {', '.join(GAOptions.__dataclass_fields__)}")
+    ga = GAOptions(**given)
     ga.check_population(run["population"])
     config = {"problem": "toy", "run": run, "toy": toy, "ga": dataclasses.asdict(ga), "log": log}
     problem = ToyProblem(toy["genes"], toy["function"], toy["target"], run["name"])

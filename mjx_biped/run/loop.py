@@ -63,17 +63,21 @@ def member_slice(tree: Any, i: int) -> Any:
     return jax.tree_util.tree_map(lambda a: a[i], tree)
 
 
-def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None) -> list[RunResult]:
+def run_group(
+    runs: Sequence[MemberRun], batched: bool = True, shard: Any = None, generations: Generations | None = None
+) -> list[RunResult]:
     """Advance every member run (equal `program_key`, equal generation done) to its last generation.
     `batched`: as one vmapped program over the stacked members (else exactly one run, unbatched);
-    `shard(tree) -> tree` places the stacked arguments on devices (`mjx_biped.run.sharding`)."""
+    `shard(tree) -> tree` places the stacked arguments on devices (`mjx_biped.run.sharding`);
+    `generations`: another program of theirs than `generations_for`'s (one that splits its children
+    over devices: `sharding.children`)."""
     if not runs:
         return []
     if not batched and len(runs) != 1:
         raise ValueError("an unbatched group is one run")
     if len({r.program for r in runs}) != 1 or len({r.done for r in runs}) != 1:
         raise ValueError("a group's members must share one program and their generation")
-    gens = generations_for(runs[0].settings, runs[0].problem)
+    gens = generations or generations_for(runs[0].settings, runs[0].problem)
     s0, p0 = runs[0].settings, runs[0].problem
     for r in runs:
         r.begin()
@@ -92,7 +96,7 @@ def run_group(runs: Sequence[MemberRun], batched: bool = True, shard: Any = None
             runs[0].note_all(runs, f"compiling {n} generation(s) per call: {shape}")
             t0 = time.perf_counter()
             folder = program_cache.folder()
-            if folder and program_cache.usable(shard, batched):
+            if folder and program_cache.usable(shard, batched) and generations is None:
                 chunk_fns[n], _ = program_cache.compiled_chunk(gens, *args, n, folder, runs[0].program)
             else:
                 chunk_fns[n] = gens.compile(*args, k=n, batched=batched)

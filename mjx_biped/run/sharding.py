@@ -2,9 +2,10 @@
 
 A one-axis mesh over the local devices (or the global ones under `jax.distributed`). Sweep
 members split along the member axis: each device advances whole members, no communication
-inside a generation. A single run's population splits along the genome axis: the episodes
-of each device's genomes run there; ranking and breeding gather the fitness (small). jit
-carries the input shardings into the compiled program. Either way the results are bit-identical
+inside a generation. A single run's population splits along the genome axis: each generation's
+children are constrained to the split (`children`), so the episodes of each device's genomes run
+there; ranking and breeding gather the fitness (small). jit carries the input shardings into the
+compiled program. Either way the results are bit-identical
 to one device's (tests/sharded_sweep_check.py): a genome's episodes are its own whatever the
 batch (no library kernel in them: `small_linalg`, `cpu_codegen`), and the pool's statistics are
 summed in one fixed order (`ga.stats.tree_sum`).
@@ -49,16 +50,14 @@ def members(m: Mesh, count: int):
     return lambda args: split_leading(args, m, count)
 
 
-def population(m: Mesh, children: int):
-    """`shard(args) -> args` for one run: the genomes to evaluate (and their step sizes) split over the
-    mesh, everything else replicated."""
+def replicated(m: Mesh):
+    """`shard(args) -> args` for one run whose program splits its children itself (`children`):
+    every argument on every device of the mesh."""
+    return lambda args: split_leading(args, m, None)
 
-    def shard(args):
-        state, params, context = args
-        state = split_leading(state, m, None).replace(
-            population=split_leading(state.population, m, children),
-            sigma=split_leading(state.sigma, m, children),
-        )
-        return state, split_leading(params, m, None), split_leading(context, m, None)
 
-    return shard
+def children(m: Mesh, axis: str = "batch"):
+    """`constrain(children) -> children` for `run.generation.Generations`: each generation's batch of
+    genomes to evaluate split along the genome axis over the mesh, so each device evaluates its part."""
+    where = NamedSharding(m, PartitionSpec(axis))
+    return lambda x: jax.lax.with_sharding_constraint(x, where)
