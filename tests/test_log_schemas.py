@@ -17,11 +17,11 @@ import pytest
 import test_log
 from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
-from mjx_biped.ga.engine import GenerationStats
 
 from mjx_biped.errors import LogError
+from mjx_biped.ga.stats import GenerationStats
 from mjx_biped.log import ChampionLogger, embedded, layout, read_log, schema_check, wire
-from mjx_biped.problem.history import History
+from mjx_biped.problem.history import GenerationRecord, History
 from mjx_biped.problem.reproduce import Reproduction
 from mjx_biped.problem.resimulate import controller_json
 from mjx_biped.problem.spec_io import controller_from_dict
@@ -144,10 +144,10 @@ def test_every_key_of_every_message_is_declared_with_its_type():
 def test_the_declared_stats_are_those_a_run_hands_its_loggers():
     terms = tuple(test_log.make_spec().objective.fitness.weights)
     z = np.zeros(1)
-    scalars = {f.name: z for f in dataclasses.fields(GenerationStats) if f.name not in ("champion", "aux")}
+    scalars = {f.name: z for f in dataclasses.fields(GenerationStats) if f.name != "champion"}
     per_term = {k: {t: z for t in terms} for k in ("terms_champion", "terms_mean", "terms_std")}
-    stats = GenerationStats(**{**scalars, **per_term, "champion": np.zeros((1, 3)), "aux": None})
-    cols = History().extend(stats, 1.0, z, Reproduction(z, z.astype(bool), {t: z for t in terms}, z))
+    record = GenerationRecord(GenerationStats(**{**scalars, "champion": np.zeros((1, 3))}), **per_term, aux=None)
+    cols = History().extend(record, 1.0, z, Reproduction(z, z.astype(bool), {t: z for t in terms}, z))
     assert tuple(cols) == embedded.stats_keys(terms)
 
 

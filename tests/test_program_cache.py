@@ -6,22 +6,26 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from mjx_biped.ga import Engine, GAOptions, from_score
+from mjx_biped.ga import GA, GAOptions
 from mjx_biped.problem import experiment
+from mjx_biped.problem.toy import ToyProblem
 from mjx_biped.run import program_cache
+from mjx_biped.run.generation import Generations
 from mjx_biped.run.loop import run_evolution
 
 G = 5
+TOY = ToyProblem(G, target=1.0)
 
 
-def _engine() -> Engine:
-    return Engine(GAOptions(elitism=2).structure(12, G), np.full(G, -4.0), np.full(G, 4.0), np.ones(G),
-                  from_score(lambda x: -jax.numpy.sum((x - 1.0) ** 2, axis=1)))  # fmt: skip
+def _engine() -> Generations:
+    ga = GA(GAOptions(elitism=2).structure(12, G), np.full(G, -4.0), np.full(G, 4.0), np.ones(G))
+    return Generations(ga, TOY)
 
 
-def _args(engine: Engine):
-    state = engine.init(jax.random.PRNGKey(3), jax.random.uniform(jax.random.PRNGKey(4), (12, G), minval=-4, maxval=4))
-    return state, GAOptions(elitism=2).params(G), None
+def _args(engine: Generations):
+    pop = jax.random.uniform(jax.random.PRNGKey(4), (12, G), minval=-4, maxval=4)
+    state = engine.init(jax.random.PRNGKey(3), pop, TOY.context())
+    return state, GAOptions(elitism=2).params(G), TOY.context()
 
 
 def _same(a, b) -> None:
