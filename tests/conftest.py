@@ -1,6 +1,9 @@
 """Shared fixtures: one biped model per session (MJX compiles are the expensive part)."""
 
+import atexit
 import os
+import shutil
+import tempfile
 
 import jax
 import pytest
@@ -9,12 +12,19 @@ import mjx_biped  # noqa: F401  before any JAX backend starts: it pins XLA:CPU's
 from mjx_biped.run import loop as run_loop
 from mjx_biped.sim import model
 
-# No persistent compilation or program cache in tests (`mjx_biped.run.compile_cache`): every CLI call in
-# this process (and every child it starts) compiles afresh, so compile counts and timings are the
-# program's own and nothing is written to the user's cache folder. tests/test_program_cache.py and
-# tests/test_bench_figures.py turn it on for what they check.
-os.environ["MJX_BIPED_COMPILE_CACHE"] = "off"
-jax.config.update("jax_compilation_cache_dir", None)  # jax read the environment on import
+# Compiled programs shared within the test session: XLA's persistent compilation cache in a fresh folder
+# of this session's (never the user's), for programs that take 2 s or more to compile (the MJX ones:
+# a module after another finds them compiled). The toy's programs compile afresh, so the tests that
+# count compiles see every one. The traced-program cache (`run.program_cache`) stays off: the run
+# loop's tests exercise its compile path. tests/test_program_cache.py and test_bench_figures.py set
+# their own folders for what they check. Every CLI call in this process (and every child it starts)
+# uses the same folder.
+_SESSION_CACHE = tempfile.mkdtemp(prefix="mjx-biped-test-jax-cache-")
+atexit.register(shutil.rmtree, _SESSION_CACHE, ignore_errors=True)
+os.environ["MJX_BIPED_COMPILE_CACHE"] = _SESSION_CACHE
+os.environ["MJX_BIPED_PROGRAM_CACHE"] = "off"
+jax.config.update("jax_compilation_cache_dir", _SESSION_CACHE)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
 
 
 @pytest.fixture(scope="session")

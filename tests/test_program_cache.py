@@ -78,7 +78,8 @@ checkpoint_every = 0
 """
 
 
-def test_an_evolve_run_through_the_cache_is_the_run_without(tmp_path):
+def test_an_evolve_run_through_the_cache_is_the_run_without(tmp_path, monkeypatch):
+    monkeypatch.setenv("MJX_BIPED_PROGRAM_CACHE", "on")  # conftest turns it off for the other tests
     path = tmp_path / "tiny.toml"
     path.write_text(TINY)
     plain = run_evolution(experiment.load(path), tmp_path / "plain")

@@ -159,7 +159,10 @@ def _through_folder(gens: Generations, state: Any, params: Any, context: Any, k:
 
 
 def folder() -> Path | None:
-    """The program folder: inside JAX's persistent compilation cache folder, if that is set (`compile_cache`)."""
+    """The program folder: inside JAX's persistent compilation cache folder, if that is set (`compile_cache`),
+    unless `MJX_BIPED_PROGRAM_CACHE` is `off` (the tests: XLA's cache only)."""
+    if os.environ.get("MJX_BIPED_PROGRAM_CACHE", "").strip().lower() in ("off", "0"):
+        return None
     where = jax.config.jax_compilation_cache_dir
     return Path(where) / "mjx-biped-programs" if where else None
 
