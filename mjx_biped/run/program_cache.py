@@ -31,7 +31,7 @@ from mjx_biped.run.generation import ChunkFn, Generations
 from mjx_biped.sim import small_linalg
 
 _PACKAGES = ("mjx_biped", "genomes", "fitness")
-_ROOT = Path(__file__).resolve().parent.parent
+_ROOT = Path(__file__).resolve().parents[2]  # the repository: mjx_biped, genomes, fitness beside each other
 # jax settings that change what a trace stages (`jax.export` neither records nor checks them)
 _TRACE_SETTINGS = ("jax_enable_x64", "jax_default_matmul_precision", "jax_threefry_partitionable",
                    "jax_numpy_dtype_promotion", "jax_numpy_rank_promotion", "jax_softmax_custom_jvp")  # fmt: skip

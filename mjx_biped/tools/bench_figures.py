@@ -23,7 +23,7 @@ from mjx_biped.errors import ConfigError
 from mjx_biped.sim import model
 from mjx_biped.tools import bench
 
-EXPERIMENTS = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
 
 
 @dataclasses.dataclass(frozen=True)
