@@ -310,7 +310,9 @@ def test_killed_run_keeps_every_completed_generation(tmp_path):
     """A real writer process, SIGKILLed while writing; the reader gets every generation it finished."""
     path = tmp_path / layout.LOG_NAME
     script = _WRITER.format(tests=str(Path(__file__).parent), path=str(path))
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=tmp_path)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(Path(__file__).parent.parent),
+                                                                      os.environ.get("PYTHONPATH")]))}  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, cwd=tmp_path, env=env)
     done = []
     try:
         for line in proc.stdout:

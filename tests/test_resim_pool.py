@@ -6,6 +6,7 @@ import jax
 import numpy as np
 
 from mjx_biped.problem import experiment
+from mjx_biped.problem.biped import BipedProblem
 from mjx_biped.problem.resimulate import Resimulator, controller_json
 from mjx_biped.run.resim_workers import ResimPool
 from mjx_biped.sim import controllers, model
@@ -17,7 +18,8 @@ def test_a_worker_process_re_simulates_bit_for_bit():
     ctrls = [controllers.manual_pd(), controllers.pd([1500.0, 700.0, 400.0], [60.0, 40.0, 20.0])]
     pool = ResimPool(1)
     try:
-        there = pool.submit(here.spec_json, here.mjcf, here.record_every, [controller_json(c) for c in ctrls]).result()
+        # what a member run hands its worker: the problem's builder and its re-simulator's recipe
+        there = pool.submit(BipedProblem.from_recipe, here.recipe, [controller_json(c) for c in ctrls]).result()
     finally:
         pool.close()
     assert len(there) == 2
