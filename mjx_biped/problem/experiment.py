@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import hashlib
 import inspect
 import json
@@ -41,6 +42,7 @@ from mjx_biped.problem.protocol import LogOptions, RunSettings
 from mjx_biped.problem.toml_text import to_toml
 from mjx_biped.sim import controllers, disturbance
 from mjx_biped.sim.episode import EpisodeConfig
+from mjx_biped.sim.lqr_design import analytic_lqr
 from mjx_biped.sim.model import BipedConfig
 
 INITS = ("random", "manual_pd", "analytic_lqr", "file")
@@ -260,18 +262,18 @@ class Experiment:
         if self.init == "manual_pd":
             ctrl = controllers.manual_pd()
         else:
-            try:
-                from mjx_biped.sim.lqr_design import analytic_lqr  # written by another module; optional
-            except ImportError:
-                raise ConfigError(
-                    "genome.init: analytic_lqr needs mjx_biped.sim.lqr_design, which is not installed"
-                ) from None
-            ctrl = analytic_lqr(self.biped)
-            ctrl = ctrl[0] if isinstance(ctrl, tuple) else ctrl  # (controller, design details)
+            ctrl = _analytic_lqr(self.biped)
         try:
             return np.asarray(self.encoder.encode(ctrl), np.float32)
         except BipedError as e:
             raise ConfigError(f"genome.init: {self.init} is not in the {self.encoder.name!r} space: {e}") from None
+
+
+@functools.lru_cache(maxsize=8)
+def _analytic_lqr(biped: BipedConfig) -> controllers.Controller:
+    """The analytic LQR of a model (`sim.lqr_design`): designed once per process and model (a sweep's
+    members, or the same experiment loaded again, share it)."""
+    return analytic_lqr(biped)[0]  # (controller, design details)
 
 
 def load_genome(path: str, gene_names: Sequence[str]) -> np.ndarray:
