@@ -9,6 +9,7 @@ from __future__ import annotations
 import hashlib
 import importlib
 import importlib.metadata
+import os
 import platform
 from pathlib import Path
 
@@ -25,7 +26,9 @@ SIM_MODULES = ("mjx_biped.sim.model", "mjx_biped.sim.coords", "mjx_biped.sim.con
 # compile and simulate, XLA:CPU's code generation (`cpu_codegen`), and the device it runs on
 BITS_PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx")
 CPU_KEYS = ("cpu_machine", "cpu_isa", "cpu_ynn_fusions", "cpu_onednn_isa", "cpu_pin_effective")
-DEVICE_KEYS = ("platform", "device_kind")
+# gpu_deterministic_ops: recorded for GPU programs only; off, two runs on one GPU part in the last
+# bits of reductions' sums (measured on an H100, docs/reproducibility.md)
+DEVICE_KEYS = ("platform", "device_kind", "gpu_deterministic_ops")
 BITS_KEYS = (*DEVICE_KEYS, *CPU_KEYS, *BITS_PACKAGES)
 BITS_PREFIX = "bits."  # their keys in an MCAP log's metadata
 
@@ -61,7 +64,19 @@ def bits(device=None) -> dict[str, str]:
     out = {"platform": d.platform, "device_kind": d.device_kind, "cpu_machine": cpu["machine"],
            "cpu_isa": cpu["cpu_isa"], "cpu_ynn_fusions": cpu["ynn_fusions"], "cpu_onednn_isa": cpu["onednn_isa"],
            "cpu_pin_effective": cpu["effective"]}  # fmt: skip
+    if d.platform == "gpu":
+        out["gpu_deterministic_ops"] = gpu_deterministic_ops()
     return {**out, **{k: versions[k] for k in BITS_PACKAGES}}
+
+
+def gpu_deterministic_ops() -> str:
+    """`on` where XLA_FLAGS asks XLA:GPU for deterministic ops (the last such flag wins), else `off`."""
+    value = "off"
+    for flag in os.environ.get("XLA_FLAGS", "").split():
+        name, _, v = flag.partition("=")
+        if name == "--xla_gpu_deterministic_ops":
+            value = "on" if v.lower() in ("", "true", "1") else "off"
+    return value
 
 
 def differences(recorded: dict, now: dict, keys: tuple[str, ...] = BITS_KEYS) -> list[str]:

@@ -81,7 +81,8 @@ PROBE = r"""
 import hashlib, json, sys
 import mjx_biped
 import jax, jax.numpy as jnp, numpy as np
-from mjx_biped import controllers, disturbance, episode, model, provenance
+from mjx_biped import provenance
+from mjx_biped.sim import controllers, disturbance, episode, model
 b = model.load(model.BipedConfig(iterations=1, ls_iterations=4))
 cfg = episode.EpisodeConfig(duration=0.3)
 ctrls = jax.tree_util.tree_map(lambda a: jnp.stack([a, a]), controllers.manual_pd())
@@ -119,3 +120,17 @@ def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
     assert pinned["digest"] == by_hand["digest"] and pinned["dot"] == by_hand["dot"]
     assert other["bits"]["cpu_isa"] == "SSE4_2" and other["digest"] != pinned["digest"]
     assert onednn["bits"]["cpu_onednn_isa"] == "SSE41" and onednn["dot"] != pinned["dot"]
+
+
+@pytest.mark.parametrize(
+    "flags, expected",
+    [("", "off"), ("--xla_gpu_deterministic_ops=true", "on"), ("--xla_gpu_deterministic_ops", "on"),
+     ("--xla_gpu_deterministic_ops=true --xla_gpu_deterministic_ops=false", "off")],
+)  # fmt: skip
+def test_gpu_determinism_is_read_from_xla_flags(monkeypatch, flags, expected):
+    monkeypatch.setenv("XLA_FLAGS", flags)
+    assert provenance.gpu_deterministic_ops() == expected
+
+
+def test_a_cpu_program_records_no_gpu_setting():
+    assert "gpu_deterministic_ops" not in provenance.bits() and "gpu_deterministic_ops" in provenance.BITS_KEYS

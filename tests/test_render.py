@@ -59,7 +59,8 @@ def test_auto_falls_back_without_opengl(tmp_path, monkeypatch):
 
 _EGL = """
 import numpy as np
-from mjx_biped import model, render
+from mjx_biped.sim import model
+from mjx_biped.tools import render
 q = np.zeros((11, 7)); q[:, 2] = np.linspace(0, 0.3, 11)
 try:
     print(render.video(model.native_model(), q, np.arange(11) * 0.01, {out!r}, renderer="mujoco"))
@@ -123,7 +124,8 @@ def test_a_fall_is_labelled_and_ends_the_video_soon_after(tmp_path):
 
 _NO_GL = """
 import numpy as np
-from mjx_biped import model, render
+from mjx_biped.sim import model
+from mjx_biped.tools import render
 q = np.zeros((3, 7)); t = np.arange(3) * 0.01
 print(render.video(model.native_model(), q, t, {auto!r}, renderer="auto"))
 render.video(model.native_model(), q, t, {forced!r}, renderer="mujoco")

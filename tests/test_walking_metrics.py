@@ -155,7 +155,8 @@ def test_gait_metrics_are_finite_when_nothing_happened():
 
 _WALK_MJX = """
 import json, jax, jax.numpy as jnp, numpy as np
-from mjx_biped import controllers as ctl, disturbance, experiment, model
+from mjx_biped.problem import experiment
+from mjx_biped.sim import controllers as ctl, disturbance, model
 from mjx_biped.sim.episode import broadcast, rollout
 from mjx_biped.sim.gait_metrics import gait_metrics
 exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
