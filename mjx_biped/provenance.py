@@ -28,7 +28,8 @@ BITS_PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx")
 CPU_KEYS = ("cpu_machine", "cpu_isa", "cpu_ynn_fusions", "cpu_onednn_isa", "cpu_pin_effective")
 # gpu_deterministic_ops: recorded for GPU programs only; off, two runs on one GPU part in the last
 # bits of reductions' sums (measured on an H100, docs/reproducibility.md)
-DEVICE_KEYS = ("platform", "device_kind", "gpu_deterministic_ops")
+GPU_KEYS = ("gpu_deterministic_ops",)
+DEVICE_KEYS = ("platform", "device_kind", *GPU_KEYS)
 BITS_KEYS = (*DEVICE_KEYS, *CPU_KEYS, *BITS_PACKAGES)
 BITS_PREFIX = "bits."  # their keys in an MCAP log's metadata
 

@@ -19,8 +19,12 @@ from mjx_biped.sim import model
 # loop's tests exercise its compile path. tests/test_program_cache.py and test_bench_figures.py set
 # their own folders for what they check. Every CLI call in this process (and every child it starts)
 # uses the same folder.
-_SESSION_CACHE = tempfile.mkdtemp(prefix="mjx-biped-test-jax-cache-")
-atexit.register(shutil.rmtree, _SESSION_CACHE, ignore_errors=True)
+# pytest-xdist's workers (`-n`, pyproject's addopts) inherit the folder from the process that started
+# them, which alone removes it at exit.
+_SESSION_CACHE = os.environ.get("MJX_BIPED_TEST_SESSION_CACHE", "")
+if not _SESSION_CACHE:
+    _SESSION_CACHE = os.environ["MJX_BIPED_TEST_SESSION_CACHE"] = tempfile.mkdtemp(prefix="mjx-biped-test-jax-cache-")
+    atexit.register(shutil.rmtree, _SESSION_CACHE, ignore_errors=True)
 os.environ["MJX_BIPED_COMPILE_CACHE"] = _SESSION_CACHE
 os.environ["MJX_BIPED_PROGRAM_CACHE"] = "off"
 jax.config.update("jax_compilation_cache_dir", _SESSION_CACHE)

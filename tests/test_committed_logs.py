@@ -35,7 +35,7 @@ def test_there_are_committed_results():
 def test_every_committed_log_records_the_pinned_setting(path):
     bits = provenance.recorded_bits(read_log(path).metadata)
     assert {k: bits.get(k) for k in PINNED} == PINNED
-    assert set(bits) == set(provenance.BITS_KEYS)
+    assert set(bits) == set(provenance.BITS_KEYS) - set(provenance.GPU_KEYS)  # made on CPUs
 
 
 def test_every_committed_run_folder_records_the_pinned_setting():

@@ -95,15 +95,23 @@ print("RESULT " + json.dumps({"digest": h, "dot": dot, "bits": provenance.bits()
 """
 
 
-def _probe(flags: str | None, **extra: str) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "ONEDNN_MAX_CPU_ISA", cpu_codegen.MARK)}
-    if flags is not None:
-        env["XLA_FLAGS"] = flags
-    env.update(extra)
-    env.update(JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
-    p = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
-    return json.loads(next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT "))[7:])
+def _probes(*settings: tuple[str | None, dict[str, str]]) -> list[dict]:
+    """PROBE's result under each (XLA_FLAGS or None, extra environment), the processes run side by side."""
+    procs = []
+    for flags, extra in settings:
+        env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "ONEDNN_MAX_CPU_ISA", cpu_codegen.MARK)}
+        if flags is not None:
+            env["XLA_FLAGS"] = flags
+        env.update(extra)
+        env.update(JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
+        procs.append(subprocess.Popen([sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True))  # fmt: skip
+    out = []
+    for p in procs:
+        stdout, stderr = p.communicate(timeout=600)
+        assert p.returncode == 0, stderr[-2000:]
+        out.append(json.loads(next(ln for ln in stdout.splitlines() if ln.startswith("RESULT "))[7:]))
+    return out
 
 
 @pytest.mark.skipif(cpu_codegen.setting()["machine"] not in cpu_codegen.X86, reason="the pin is x86-64's")
@@ -111,9 +119,12 @@ def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
     """The same episodes under the pin (set by mjx_biped, or the same settings by hand) and under
     other instruction sets: XLA's SSE4_2 code (no FMA) gives other episodes, oneDNN's SSE4.1 kernels
     another product of the dots XLA leaves to it."""
-    pinned, by_hand = _probe(None), _probe(PIN, ONEDNN_MAX_CPU_ISA="AVX2")
-    other = _probe("--xla_cpu_max_isa=SSE4_2")
-    onednn = _probe(None, ONEDNN_MAX_CPU_ISA="SSE41")
+    pinned, by_hand, other, onednn = _probes(
+        (None, {}),
+        (PIN, {"ONEDNN_MAX_CPU_ISA": "AVX2"}),
+        ("--xla_cpu_max_isa=SSE4_2", {}),
+        (None, {"ONEDNN_MAX_CPU_ISA": "SSE41"}),
+    )
     assert (
         pinned["bits"]["cpu_isa"] == by_hand["bits"]["cpu_isa"] == "AVX2" and pinned["bits"]["cpu_onednn_isa"] == "AVX2"
     )
@@ -133,4 +144,5 @@ def test_gpu_determinism_is_read_from_xla_flags(monkeypatch, flags, expected):
 
 
 def test_a_cpu_program_records_no_gpu_setting():
-    assert "gpu_deterministic_ops" not in provenance.bits() and "gpu_deterministic_ops" in provenance.BITS_KEYS
+    gpu = set(provenance.GPU_KEYS)
+    assert not gpu & set(provenance.bits()) and gpu <= set(provenance.BITS_KEYS)

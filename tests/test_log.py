@@ -177,7 +177,7 @@ def test_log_holds_the_run_and_every_generation():
     assert meta["code_sha256"] == code_digest("fitness.standing")
     # what decides the re-simulations' bits: the CPU device, XLA:CPU's setting, the packages
     assert provenance.recorded_bits(meta) == provenance.bits(jax.devices("cpu")[0])
-    assert set(provenance.recorded_bits(meta)) == set(provenance.BITS_KEYS)
+    assert set(provenance.recorded_bits(meta)) == set(provenance.BITS_KEYS) - set(provenance.GPU_KEYS)  # a CPU run
     g1 = log.get(1)
     terms = set(spec.objective.fitness.default_weights)
     assert g1.champion["gene_names"] == list(GENE_NAMES) and set(g1.champion["terms"]) == terms == {
