@@ -72,12 +72,8 @@ def bits(device=None) -> dict[str, str]:
 
 def gpu_deterministic_ops() -> str:
     """`on` where XLA_FLAGS asks XLA:GPU for deterministic ops (the last such flag wins), else `off`."""
-    value = "off"
-    for flag in os.environ.get("XLA_FLAGS", "").split():
-        name, _, v = flag.partition("=")
-        if name == "--xla_gpu_deterministic_ops":
-            value = "on" if v.lower() in ("", "true", "1") else "off"
-    return value
+    value = cpu_codegen.flags(os.environ.get("XLA_FLAGS", "")).get("--xla_gpu_deterministic_ops", "false")
+    return "on" if value.lower() in ("true", "1") else "off"
 
 
 def differences(recorded: dict, now: dict, keys: tuple[str, ...] = BITS_KEYS) -> list[str]:
