@@ -182,6 +182,8 @@ def _start(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: j
     if qvel0 is not None:
         ok &= jnp.all(jnp.isfinite(qvel0))
         qvel0 = jnp.where(ok, qvel0, 0.0)
+    if qpos0 is None and cfg.start == "settled":  # a constant of the program: the model's, float64 rounded
+        qpos0 = jnp.asarray(biped.settled_qpos, jnp.float32)
     d = initial_data(biped, qpos0, qvel0)
     x = seed_state(d)
     com = _com(d)

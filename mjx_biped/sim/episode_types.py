@@ -11,6 +11,7 @@ import jax.numpy as jnp
 
 from mjx_biped.errors import ConfigError
 from mjx_biped.sim.model import HIP_HEIGHT, BipedConfig
+from mjx_biped.sim.settle import START_MODES
 from mjx_biped.struct import pytree
 
 
@@ -19,6 +20,9 @@ class EpisodeConfig:
     """Static episode options (part of the jit cache key)."""
 
     duration: float = 3.0  # seconds
+    # "exact": the seed's start, feet exactly on the floor; "settled": at rest in the contact equilibrium
+    # (`settle.py`), where float32 MJX and float64 native MuJoCo take the same first steps
+    start: str = "exact"
     record_every: int = 0  # steps between trajectory frames; 0 = no trajectory
     min_hip_height: float = 0.45  # m: hip lower than this is a fall
     max_pitch: float = 1.0  # rad: torso pitched further is a fall
@@ -41,6 +45,8 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         if not (self.duration > 0 and self.duration < 1e4):
             raise ConfigError(f"episode.duration: must be > 0 seconds, got {self.duration!r}")
+        if self.start not in START_MODES:
+            raise ConfigError(f"episode.start: {self.start!r}; valid: {', '.join(START_MODES)}")
         if self.record_every < 0:
             raise ConfigError(f"episode.record_every: must be >= 0, got {self.record_every}")
         if self.unroll < 1:

@@ -15,6 +15,7 @@ import mujoco
 from mujoco import mjx
 
 from mjx_biped.errors import ConfigError
+from mjx_biped.sim.settle import settled_qpos
 from mjx_biped.struct import pytree, static_field
 
 # Table 1 of the seed and the course's geometry (docs/model.md).
@@ -168,6 +169,7 @@ class Biped:
     hip_site: int = static_field(default=0)
     head_site: int = static_field(default=0)
     foot_geoms: tuple[int, int] = static_field(default=(0, 0))
+    settled_qpos: tuple[float, ...] = static_field(default=())  # `settle.settled_qpos` of this model (float64)
 
 
 # the MJCF text each `native_model` was compiled from, for `source_mjcf`
@@ -213,4 +215,5 @@ def load(cfg: BipedConfig = BipedConfig(), xml: str | None = None) -> Biped:
         hip_site=s["hip"],
         head_site=s["head"],
         foot_geoms=foot_geom_ids(m),
+        settled_qpos=tuple(float(v) for v in settled_qpos(m)),
     )

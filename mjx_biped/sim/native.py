@@ -26,6 +26,7 @@ from mjx_biped.sim.controllers import Controller
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode import EpisodeConfig
 from mjx_biped.sim.model import BipedConfig, site_ids, source_mjcf
+from mjx_biped.sim.settle import settled_qpos
 
 _SEED = np.array(
     [[0, 0, 1, 1, 1, 0, 0], [0, 0, 0, 0, 1, 0, 0], [0, 0, 0, 1, 0, 0, 0],
@@ -186,6 +187,8 @@ def rollout(
     sim = mujoco.batch.Batch(model, nsim=B, nthread=nthread)
     qpos, qvel, ctrl_in = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl")
     xfrc, site, sensors = sim.bind("xfrc_applied"), sim.bind("site_xpos"), sim.bind("sensordata")
+    if qpos0 is None and cfg.start == "settled":  # the model's own equilibrium, float64
+        qpos0 = settled_qpos(model)
     if qpos0 is not None:
         qpos[:] = qpos0
     sim.forward()

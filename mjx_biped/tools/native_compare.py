@@ -66,3 +66,25 @@ def compare(trajs, logged_traj, alive, fall_time, logged_alive, logged_fall) -> 
         checks.append((k, r <= 1.0, f"max diff {d:.3g} at {t:.2f} s (tolerance {tol[k]} + {tol[f'{k}_per_s']}"
                             f"/s x t); {where}"))  # fmt: skip
     return checks
+
+
+PARTING = 1e-3  # m: two simulators of one episode "part" where a body point differs by more than this
+
+
+def first_parting(m, a_qpos: np.ndarray, b_qpos: np.ndarray, limit: float = PARTING) -> tuple[int | None, float]:
+    """(first frame where any site of the model (ankles, knees, hip, head) differs by more than
+    `limit` metres between the qpos frames a and b (F, nq), or None; the largest site difference
+    up to there). The sites are the body's points, so angles count by the distance they move them."""
+    import mujoco  # the native model's kinematics; mujoco is imported by whoever holds `m`
+
+    da, db = mujoco.MjData(m), mujoco.MjData(m)
+    worst = 0.0
+    for f in range(min(len(a_qpos), len(b_qpos))):
+        da.qpos[:], db.qpos[:] = a_qpos[f], b_qpos[f]
+        mujoco.mj_kinematics(m, da)
+        mujoco.mj_kinematics(m, db)
+        d = float(np.max(np.abs(da.site_xpos - db.site_xpos)))
+        if d > limit:
+            return f, max(worst, d)
+        worst = max(worst, d)
+    return None, worst

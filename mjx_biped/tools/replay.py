@@ -31,7 +31,7 @@ from mjx_biped.provenance import bits, code_digest, differences, package_version
 from mjx_biped.sim import model, native
 from mjx_biped.sim.controllers import Controller
 from mjx_biped.sim.episode import broadcast
-from mjx_biped.tools.native_compare import NATIVE_TOLERANCE, compare
+from mjx_biped.tools.native_compare import NATIVE_TOLERANCE, PARTING, compare, first_parting
 
 BACKENDS = ("mjx", "native")
 
@@ -206,20 +206,41 @@ def _close(trajs, logged_traj, alive, fall_time, log: RunLog, g: int) -> list[Ch
 
 def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
     s = log.get(g).summary
-    cfg = dataclasses.replace(spec.objective.episode, record_every=s["record_every"])
+    k = s["record_every"]
+    # every step from t = 0 (the log's frames are every k-th of them)
+    cfg = dataclasses.replace(spec.objective.episode, record_every=1)
     ctrls, pushes = broadcast(ctrl, spec.scenarios)
     r = native.rollout(nm, spec.biped, ctrls, pushes, cfg, nthread=1)
-    if r.qpos is None or r.qpos.shape[1] != logged_traj[0]["qpos"].shape[0]:
+    if r.qpos is None or r.qpos[:, ::k].shape[1] != logged_traj[0]["qpos"].shape[0]:
         raise LogError(f"{log.path}: native replay recorded a different number of frames than the log")
     trajs = []
     for e in range(len(logged_traj)):
-        n = r.qpos.shape[1]
+        t = r.time[::k]
         fell_at = r.fall_time[e] if not r.alive[e] else math.inf
-        alive = r.time[:n] < fell_at  # the native peer records no per-frame alive flag
-        trajs.append({"time": r.time, "qpos": r.qpos[e], "qvel": r.qvel[e], "torque": r.torque[e],
-                      "contacts": r.contacts[e], "alive": alive})  # fmt: skip
+        alive = t < fell_at  # the native peer records no per-frame alive flag
+        trajs.append({"time": t, "qpos": r.qpos[e, ::k], "qvel": r.qvel[e, ::k], "torque": r.torque[e, ::k],
+                      "contacts": r.contacts[e, ::k], "alive": alive})  # fmt: skip
     checks = _close(trajs, logged_traj, r.alive, r.fall_time, log, g)
+    checks.append(_parting(log, spec, nm, ctrl, r))
     return False, ["native MuJoCo (float64)"], None, {}, _scenarios(r.alive, r.fall_time), trajs, checks
+
+
+def _parting(log: RunLog, spec, nm, ctrl, r) -> Check:
+    """Where MJX (re-simulated on the CPU, every step) and native first part by more than 1 mm, per
+    scenario, from t = 0: a report, not a pass/fail (the window checks above judge the agreement)."""
+    biped = model.load(spec.biped, xml=log.mjcf)
+    with jax.default_device(jax.devices("cpu")[0]):
+        _, _, m, traj = jax.device_get(evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, 1))
+    dt = float(spec.biped.timestep)
+    parts = []
+    for e in range(r.qpos.shape[0]):
+        f, worst = first_parting(nm, np.asarray(traj.qpos[e], np.float64), r.qpos[e])
+        parts.append((math.inf if f is None else f * dt, e, worst))
+    first = min(parts)
+    where = "never" if first[0] == math.inf else f"at {first[0]:.3f} s in s{first[1]}"
+    each = ", ".join("-" if t == math.inf else f"{t:.3f}" for t, _, _ in parts[:8]) + (" ..." if len(parts) > 8 else "")
+    return Check("parting", True, f"MJX and native first part by more than {PARTING * 1e3:g} mm (any body point, "
+                 f"every step from t = 0): {where}; per scenario (s): {each}")  # fmt: skip
 
 
 def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing: bool = False) -> Check:
