@@ -35,8 +35,8 @@ _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 # were simulated: unlimited motors, contact from foot height, no flight or hip-height falls.
 # (A missing `ankle` is the default "fixed", which an old `ankle_limited = false` turns "off".)
 LEGACY_DEFAULTS: dict[type, dict[str, Any]] = {
-    BipedConfig: {"motor_limit": math.inf, "contact": "height"},
-    EpisodeConfig: {"max_flight_time": math.inf, "max_hip_height": math.inf, "start": "exact"},
+    BipedConfig: {"motor_limit": math.inf, "contact": "height", "joint_ranges": False},
+    EpisodeConfig: {"max_flight_time": math.inf, "max_hip_height": math.inf, "start": "exact", "link_fall": False},
 }
 
 

@@ -22,7 +22,7 @@ from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import feet, small_linalg  # noqa: F401  (small_linalg: installed on import)
 from mjx_biped.sim.coords import apply_torques, foot_contacts, foot_forces, ground_force, seed_state
 from mjx_biped.sim.disturbance import Push
-from mjx_biped.sim.episode_types import EpisodeConfig, Metrics, Trajectory, initial_metrics
+from mjx_biped.sim.episode_types import EpisodeConfig, Metrics, Trajectory, initial_metrics, link_floor_heights
 from mjx_biped.sim.model import GRAVITY, TOTAL_MASS, Biped
 from mjx_biped.struct import pytree
 
@@ -72,6 +72,10 @@ def _fallen(biped: Biped, cfg: EpisodeConfig, d: mjx.Data, flight: jnp.ndarray) 
     hip_z = d.site_xpos[biped.hip_site, 2]
     lows = d.site_xpos[jnp.array((*biped.knee_sites, biped.hip_site, biped.head_site)), 2]
     fell = (hip_z < cfg.min_hip_height) | (jnp.abs(d.qpos[2]) > cfg.max_pitch) | jnp.any(lows < cfg.min_body_height)
+    if cfg.link_fall:
+        knees, ankles = (d.site_xpos[jnp.array(s), 2] for s in (biped.knee_sites, biped.ankle_sites))
+        links = jnp.concatenate([knees, 0.5 * (knees + ankles), lows[2:]])
+        fell |= jnp.any(links < jnp.asarray(link_floor_heights()))
     if cfg.max_hip_height < float("inf"):
         fell |= hip_z > cfg.max_hip_height
     if cfg.max_flight_time < float("inf"):

@@ -10,7 +10,7 @@ import dataclasses
 import jax.numpy as jnp
 
 from mjx_biped.errors import ConfigError
-from mjx_biped.sim.model import HIP_HEIGHT, BipedConfig
+from mjx_biped.sim.model import CALF_RADIUS, HIP_HEIGHT, THIGH_RADIUS, BipedConfig
 from mjx_biped.sim.settle import START_MODES
 from mjx_biped.struct import pytree
 
@@ -27,6 +27,9 @@ class EpisodeConfig:
     min_hip_height: float = 0.45  # m: hip lower than this is a fall
     max_pitch: float = 1.0  # rad: torso pitched further is a fall
     min_body_height: float = 0.03  # m: a knee, hip or head this low is on the ground
+    # a link other than a foot on the floor is a fall: a knee within its thigh capsule's radius of it
+    # (a shin or thigh lying down), the torso's capsule or the head touching it
+    link_fall: bool = False
     # s: both feet off the ground (no contact force) longer than this is a fall (a running
     # gait's flight phase lasts ~0.1 s); inf: off
     max_flight_time: float = 0.25
@@ -67,6 +70,14 @@ class EpisodeConfig:
     def max_flight_steps(self, timestep: float) -> float:
         """Steps with both feet off the ground that end the episode as fallen (inf: never)."""
         return self.max_flight_time if self.max_flight_time == float("inf") else round(self.max_flight_time / timestep)
+
+
+def link_floor_heights() -> tuple[float, ...]:
+    """m: the heights of [knee_l, knee_r, mid-calf_l, mid-calf_r, hip, head] below which a link other
+    than a foot touches the floor (`link_fall`): a thigh capsule's radius at its knee, a calf capsule's
+    at its middle (the shin lying down; near the ankle the capsule meets the foot), the torso capsule
+    (from 5 cm above the hip, radius 10 cm) and the head sphere (5 cm) for an upright-enough torso."""
+    return (THIGH_RADIUS, THIGH_RADIUS, CALF_RADIUS, CALF_RADIUS, 0.15, 0.1)
 
 
 @pytree

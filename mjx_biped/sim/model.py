@@ -26,6 +26,11 @@ TOTAL_MASS = TORSO_MASS + 2 * THIGH_MASS + 2 * CALF_MASS
 HIP_HEIGHT = THIGH_LEN + CALF_LEN  # above the ankle, standing straight
 GRAVITY = 9.81  # m/s^2, MuJoCo's default
 CONDIM = 3  # foot-floor contacts: normal and two tangential directions
+THIGH_RADIUS, CALF_RADIUS = 0.045, 0.04  # m: the drawn capsules (a knee this low has its thigh on the floor)
+# rad, a human range (joint_ranges): the hip from 115 deg flexed (thigh forward: negative) to 35 deg
+# extended, the knee from straight (with 6 deg of give) to 150 deg bent (calf back: positive)
+HIP_RANGE, KNEE_RANGE = (-2.0, 0.6), (-0.1, 2.6)
+LIMIT_TIMECONST = 0.005  # s: the limits' stiffness (MuJoCo's default 0.02 lets a 300 N m motor push 0.5 rad past)
 ANKLE_MODES = ("fixed", "load", "off")
 CONTACT_MODES = ("force", "height")
 
@@ -58,6 +63,9 @@ class BipedConfig:
     ls_iterations: int = 8
     solref_timeconst: float = 0.02
     cone: str = "pyramidal"
+    # hips and knees within HIP_RANGE and KNEE_RANGE (MuJoCo joint limits: a knee that bends one
+    # way, no leg that spins); off: the seed's free joints
+    joint_ranges: bool = False
 
     def __post_init__(self) -> None:
         checks = {
@@ -99,17 +107,21 @@ def mjcf(cfg: BipedConfig = BipedConfig()) -> str:
     lim = cfg.motor_limit
     limits = f' ctrllimited="true" ctrlrange="{-lim} {lim}"' if lim < float("inf") else ""
 
+    stiff = f' solreflimit="{LIMIT_TIMECONST} 1"'
+    hip_range = f' range="{HIP_RANGE[0]} {HIP_RANGE[1]}"{stiff}' if cfg.joint_ranges else ""
+    knee_range = f' range="{KNEE_RANGE[0]} {KNEE_RANGE[1]}"{stiff}' if cfg.joint_ranges else ""
+
     def leg(side: str, y: float, rgba: str) -> str:
         return f"""
       <body name="thigh_{side}" pos="0 {y} 0">
-        <joint name="hip_{side}" type="hinge" axis="0 1 0"/>
+        <joint name="hip_{side}" type="hinge" axis="0 1 0"{hip_range}/>
         <inertial pos="0 0 {-THIGH_COM}" mass="{THIGH_MASS}" diaginertia="{THIGH_I} {THIGH_I} {THIGH_I}"/>
-        <geom type="capsule" fromto="0 0 0 0 0 {-THIGH_LEN}" size="0.045" rgba="{rgba}"/>
+        <geom type="capsule" fromto="0 0 0 0 0 {-THIGH_LEN}" size="{THIGH_RADIUS}" rgba="{rgba}"/>
         <site name="knee_{side}" pos="0 0 {-THIGH_LEN}"/>
         <body name="calf_{side}" pos="0 0 {-THIGH_LEN}">
-          <joint name="knee_{side}" type="hinge" axis="0 1 0"/>
+          <joint name="knee_{side}" type="hinge" axis="0 1 0"{knee_range}/>
           <inertial pos="0 0 {-CALF_COM}" mass="{CALF_MASS}" diaginertia="{CALF_I} {CALF_I} {CALF_I}"/>
-          <geom type="capsule" fromto="0 0 0 0 0 {-CALF_LEN}" size="0.04" rgba="{rgba}"/>
+          <geom type="capsule" fromto="0 0 0 0 0 {-CALF_LEN}" size="{CALF_RADIUS}" rgba="{rgba}"/>
           <geom name="foot_{side}" type="sphere" pos="0 0 {-CALF_LEN}" size="{r}" rgba="0.1 0.1 0.1 1"/>
           <site name="ankle_{side}" pos="0 0 {-CALF_LEN}"/>
         </body>

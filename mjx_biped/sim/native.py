@@ -25,6 +25,7 @@ from mjx_biped.sim import feet
 from mjx_biped.sim.controllers import Controller
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode import EpisodeConfig
+from mjx_biped.sim.episode_types import link_floor_heights
 from mjx_biped.sim.model import BipedConfig, site_ids, source_mjcf
 from mjx_biped.sim.settle import settled_qpos
 
@@ -248,6 +249,10 @@ def rollout(
         fell = alive & (bad | (hip_z < cfg.min_hip_height) | (np.abs(qpos[:, 2]) > cfg.max_pitch)
                         | np.any(lows < cfg.min_body_height, axis=1) | (hip_z > cfg.max_hip_height)
                         | (flight > max_flight))  # fmt: skip
+        if cfg.link_fall:
+            mid = 0.5 * (site[:, knees, 2] + site[:, ankles, 2])
+            links = np.concatenate([site[:, knees, 2], mid, lows[:, 2:]], axis=1)
+            fell |= alive & np.any(links < np.asarray(link_floor_heights()), axis=1)
         steps += np.where(alive, np.sum(stepped, axis=1), 0)
         touchdowns += np.where(alive[:, None], touchdown, 0)
         diverged |= alive & bad
