@@ -36,7 +36,13 @@ _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
 # (A missing `ankle` is the default "fixed", which an old `ankle_limited = false` turns "off".)
 LEGACY_DEFAULTS: dict[type, dict[str, Any]] = {
     BipedConfig: {"motor_limit": math.inf, "contact": "height", "joint_ranges": False},
-    EpisodeConfig: {"max_flight_time": math.inf, "max_hip_height": math.inf, "start": "exact", "link_fall": False},
+    EpisodeConfig: {
+        "max_flight_time": math.inf,
+        "max_hip_height": math.inf,
+        "start": "exact",
+        "link_fall": False,
+        "steps": "seed",
+    },
 }
 
 

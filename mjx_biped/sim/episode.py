@@ -19,7 +19,7 @@ from mujoco import mjx
 
 from mjx_biped.errors import ConfigError
 from mjx_biped.sim import controllers as ctl
-from mjx_biped.sim import feet, small_linalg  # noqa: F401  (small_linalg: installed on import)
+from mjx_biped.sim import feet, small_linalg, step_hold  # noqa: F401  (small_linalg: installed on import)
 from mjx_biped.sim.coords import apply_torques, foot_contacts, foot_forces, ground_force, seed_state
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode_types import EpisodeConfig, Metrics, Trajectory, initial_metrics, link_floor_heights
@@ -43,6 +43,7 @@ class _Carry:
     slip_anchor: jnp.ndarray  # (2,) each foot's rolling-free x (`_rolled_x`) where it last touched down
     torque: jnp.ndarray
     n_alive: jnp.ndarray  # int32 steps alive: time_alive = n_alive * dt, exact (no float32 drift)
+    pending: step_hold.Pending | None = None  # walking steps (cfg.steps = "walking"): landings not yet held
 
 
 def initial_data(biped: Biped, qpos: jnp.ndarray | None = None, qvel: jnp.ndarray | None = None) -> mjx.Data:
@@ -90,8 +91,15 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     x = seed_state(d)
     contacts = c.contact
     feet_x = d.site_xpos[jnp.array(biped.ankle_sites), 0]
+    walking = cfg.steps == "walking"
     touchdown, stepped, feet_state = feet.events(
-        c.feet, c.prev_contact, contacts, feet_x, feet.min_air_steps(cfg.min_air_time, dt), cfg.min_step_length
+        c.feet,
+        c.prev_contact,
+        contacts,
+        feet_x,
+        feet.min_air_steps(cfg.min_air_time, dt),
+        cfg.min_step_length,
+        stance=walking,
     )
     u, cstate = ctl.act(ctrl, c.cstate, x, t, touchdown)
     d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt), foot_forces(biped, d))
@@ -125,6 +133,17 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     shortfall = jnp.minimum(heights - cfg.swing_clearance, 0.0)
     # where, not multiplication by 0: a fallen episode's huge values must not make inf * 0 = NaN
     add = lambda a, b: a + jnp.where(live, b, jnp.zeros_like(b))  # noqa: E731
+    step_length = jnp.sum(jnp.where(stepped, feet_x - feet_x[::-1], 0.0))
+    pending = c.pending
+    if walking:  # the steps held this step: landed step_hold ago, still alive
+        pending, held = step_hold.update(pending, c.n_alive, live, any_step, t, step_length, cfg.hold_steps(dt))
+        new_steps, new_length = held.count, held.length
+        first_step = jnp.where(live & (held.count > 0) & (m.steps == 0), held.first, m.first_step_time)
+        last_step = jnp.where(live & (held.count > 0), held.last, m.last_step_time)
+    else:
+        new_steps, new_length = jnp.sum(stepped).astype(jnp.int32), step_length
+        first_step = jnp.where(live & any_step & (m.steps == 0), t, m.first_step_time)
+        last_step = jnp.where(live & any_step, t, m.last_step_time)
     integ = lambda a, b: a + jnp.where(live, dt * b, jnp.zeros_like(b))  # noqa: E731
 
     m = Metrics(
@@ -143,7 +162,7 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         grf_v_err_sq=integ(m.grf_v_err_sq, (grf_v - mass * GRAVITY) ** 2),
         contact_time=integ(m.contact_time, contacts),
         touchdowns=add(m.touchdowns, touchdown.astype(jnp.int32)),
-        steps=add(m.steps, jnp.sum(stepped).astype(jnp.int32)),
+        steps=add(m.steps, new_steps),
         com0=m.com0,
         com=jnp.where(live, com, m.com),
         com_max_dev=jnp.where(live, jnp.maximum(m.com_max_dev, jnp.abs(com[0] - m.com0[0])), m.com_max_dev),
@@ -152,12 +171,29 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         last_unsettled=jnp.where(live & unsettled, t + dt, m.last_unsettled),
         final_state=jnp.where(live, seed_state(d_new), m.final_state),
         work=integ(m.work, jnp.sum(jnp.abs(acting * x[6:]))),
-        first_step_time=jnp.where(live & any_step & (m.steps == 0), t, m.first_step_time),
-        last_step_time=jnp.where(live & any_step, t, m.last_step_time),
-        step_length_sum=add(m.step_length_sum, jnp.sum(jnp.where(stepped, feet_x - feet_x[::-1], 0.0))),
+        first_step_time=first_step,
+        last_step_time=last_step,
+        step_length_sum=add(m.step_length_sum, new_length),
+        flight_time=integ(m.flight_time, ~jnp.any(contacts)),
     )
     n_alive = c.n_alive + live
-    return _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, slip_anchor, acting, n_alive)
+    return _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, slip_anchor, acting, n_alive,
+                  pending)  # fmt: skip
+
+
+def _finish(c: _Carry) -> Metrics:
+    """The metrics at the episode's end: walking steps still waiting are held if it is alive."""
+    m = c.m
+    if c.pending is None:
+        return m
+    held = step_hold.flush(c.pending, m.alive)
+    some = held.count > 0
+    return m.replace(
+        steps=m.steps + held.count,
+        step_length_sum=m.step_length_sum + held.length,
+        first_step_time=jnp.where(some & (m.steps == 0), held.first, m.first_step_time),
+        last_step_time=jnp.where(some, held.last, m.last_step_time),
+    )
 
 
 def _frame(biped: Biped, c: _Carry) -> Trajectory:
@@ -205,6 +241,7 @@ def _start(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: j
         _rolled_x(biped, feet_x, x),
         jnp.zeros(6),
         jnp.int32(0),
+        step_hold.initial() if cfg.steps == "walking" else None,
     )
 
 
@@ -232,6 +269,7 @@ def simulate(
     else:
         c = mapped(lambda ctrl, p, qv: _start(biped, cfg, *qv))(ctrls, pushes, (qpos0, qvel0))
     one = mapped(lambda ctrl, p, c: _step(biped, ctrl, p, cfg, c))
+    finish = lambda c: mapped(lambda ctrl, p, c: _finish(c))(ctrls, pushes, c)  # noqa: E731
     step = lambda c: one(ctrls, pushes, c)  # noqa: E731
 
     def run(c: _Carry, n: int) -> _Carry:
@@ -245,9 +283,9 @@ def simulate(
         k = cfg.exit_chunk
         more = lambda ic: (ic[0] < n // k) & jnp.any(ic[1].m.alive)  # noqa: E731
         c = jax.lax.while_loop(more, lambda ic: (ic[0] + 1, run(ic[1], k)), (jnp.int32(0), c))[1]
-        return run(c, n % k).m, None
+        return finish(run(c, n % k)), None
     if cfg.record_every == 0:
-        return run(c, n).m, None
+        return finish(run(c, n)), None
     k = cfg.record_every
     frame = mapped(lambda ctrl, p, c: _frame(biped, c))
     first = frame(ctrls, pushes, c)
@@ -257,7 +295,7 @@ def simulate(
     axis = jnp.ndim(first.time)  # frames stack after the batch axes
     traj = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, frames)
     traj = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, 0, axis), traj)
-    return c.m, traj
+    return finish(c), traj
 
 
 @functools.partial(jax.jit, static_argnames=("cfg",))

@@ -14,6 +14,8 @@ from mjx_biped.sim.model import CALF_RADIUS, HIP_HEIGHT, THIGH_RADIUS, BipedConf
 from mjx_biped.sim.settle import START_MODES
 from mjx_biped.struct import pytree
 
+STEP_RULES = ("seed", "walking")
+
 
 @dataclasses.dataclass(frozen=True)
 class EpisodeConfig:
@@ -39,6 +41,10 @@ class EpisodeConfig:
     settle_angle: float = 0.01  # rad: "settled" when every angle is this close to standing
     settle_rate: float = 0.05  # rad/s: ... and every rate this small
     min_step_length: float = 0.05  # m: a step lands this far ahead of the other foot and of its last landing
+    # "seed": every landing that passes `feet.py`'s rules is a step; "walking": also with the other foot
+    # on the ground through the swing (no hop), and held: the body still up step_hold later or at the end
+    steps: str = "seed"
+    step_hold: float = 0.3  # s
     min_air_time: float = 0.02  # s: a foot must be in the air this long for its landing to be a touchdown
     swing_clearance: float = 0.02  # m: the walking cost's swing-foot clearance
     target_speed: float = 1.0  # m/s: the walking cost's forward speed
@@ -48,6 +54,10 @@ class EpisodeConfig:
     def __post_init__(self) -> None:
         if not (self.duration > 0 and self.duration < 1e4):
             raise ConfigError(f"episode.duration: must be > 0 seconds, got {self.duration!r}")
+        if self.steps not in STEP_RULES:
+            raise ConfigError(f"episode.steps: {self.steps!r}; valid: {', '.join(STEP_RULES)}")
+        if not self.step_hold >= 0:
+            raise ConfigError(f"episode.step_hold: must be >= 0 s, got {self.step_hold!r}")
         if self.start not in START_MODES:
             raise ConfigError(f"episode.start: {self.start!r}; valid: {', '.join(START_MODES)}")
         if self.record_every < 0:
@@ -66,6 +76,10 @@ class EpisodeConfig:
 
     def n_steps(self, timestep: float) -> int:
         return max(1, round(self.duration / timestep))
+
+    def hold_steps(self, timestep: float) -> int:
+        """Steps after a landing that a walking step must survive."""
+        return round(self.step_hold / timestep)
 
     def max_flight_steps(self, timestep: float) -> float:
         """Steps with both feet off the ground that end the episode as fallen (inf: never)."""
@@ -111,6 +125,7 @@ class Metrics:
     first_step_time: jnp.ndarray  # s: time of the first step (0 if none)
     last_step_time: jnp.ndarray  # s: time of the latest step (0 if none)
     step_length_sum: jnp.ndarray  # m: sum over steps of how far the landing foot is ahead of the other
+    flight_time: jnp.ndarray  # s with both feet off the ground (a hop's, a run's flight phases)
 
     @property
     def distance(self) -> jnp.ndarray:
@@ -143,5 +158,5 @@ def initial_metrics(ok: jnp.ndarray, duration: float, com: jnp.ndarray, x: jnp.n
         contact_time=jnp.zeros(2), touchdowns=jnp.zeros(2, jnp.int32), steps=jnp.int32(0),
         com0=com, com=com, com_max_dev=f(0), com_path=f(0), foot_slip=f(0),
         last_unsettled=f(0), final_state=x, work=f(0), first_step_time=f(0), last_step_time=f(0),
-        step_length_sum=f(0),
+        step_length_sum=f(0), flight_time=f(0),
     )  # fmt: skip

@@ -219,6 +219,8 @@ def rollout(
     air_steps = feet.min_air_steps(cfg.min_air_time, dt)
     max_flight = cfg.max_flight_steps(dt)
     frames: list[tuple] = []
+    walking = cfg.steps == "walking"
+    landed = np.zeros((B, n), bool)  # a step landed in step i, alive
     torque = np.zeros((B, 6))
 
     def record(t):
@@ -229,7 +231,8 @@ def rollout(
     for i in range(n):
         t = i * dt
         x = np.concatenate([qpos @ _SEED.T, qvel @ _SEED.T], axis=1)
-        touchdown, stepped, fs = feet.events(fs, prev, contacts, site[:, ankles, 0], air_steps, cfg.min_step_length)
+        touchdown, stepped, fs = feet.events(fs, prev, contacts, site[:, ankles, 0], air_steps, cfg.min_step_length,
+                                             stance=walking)  # fmt: skip
         u, stage, t0, q_start = act(c, stage, t0, q_start, x, t, touchdown)
         torque = u.copy()
         torque[:, [1, 2, 4, 5]] = np.clip(u[:, [1, 2, 4, 5]], -bcfg.motor_limit, bcfg.motor_limit)
@@ -254,12 +257,16 @@ def rollout(
             links = np.concatenate([site[:, knees, 2], mid, lows[:, 2:]], axis=1)
             fell |= alive & np.any(links < np.asarray(link_floor_heights()), axis=1)
         steps += np.where(alive, np.sum(stepped, axis=1), 0)
+        landed[:, i] = alive & np.any(stepped, axis=1)
         touchdowns += np.where(alive[:, None], touchdown, 0)
         diverged |= alive & bad
         fall = np.where(fell, t + dt, fall)
         alive &= ~fell
         if cfg.record_every and (i + 1) % cfg.record_every == 0:
             record((i + 1) * dt)
+    if walking:  # `step_hold`: a landing counts if the episode is alive hold steps later, or at its end
+        last = np.where(alive, n - 1, np.round(fall / dt).astype(np.int64) - 1 - cfg.hold_steps(dt))
+        steps = np.array([int(np.sum(landed[b, : max(last[b] + 1, 0)])) for b in range(B)], np.int64)
     out = NativeResult(alive=alive, fall_time=fall, diverged=diverged, steps=steps, touchdowns=touchdowns)
     if frames:
         out.time = np.array([f[0] for f in frames])
