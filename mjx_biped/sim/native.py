@@ -52,6 +52,7 @@ class NativeResult:
     qvel: np.ndarray | None = None
     torque: np.ndarray | None = None  # (B, F, 6)
     contacts: np.ndarray | None = None  # (B, F, 2) feet on the ground (after each frame's last step)
+    distance: np.ndarray | None = None  # (B,) as Metrics.distance: COM x travelled, to the end or the fall
 
 
 def act(ctrl: dict, stage, t0, q_start, x, t, touchdown):
@@ -174,6 +175,7 @@ def rollout(
     cfg: EpisodeConfig,
     nthread: int = 0,
     qpos0: np.ndarray | None = None,
+    qvel0: np.ndarray | None = None,
 ) -> NativeResult:
     """Run B episodes on native MuJoCo; controllers/pushes batched as for `episode.rollout`.
 
@@ -188,10 +190,13 @@ def rollout(
     sim = mujoco.batch.Batch(model, nsim=B, nthread=nthread)
     qpos, qvel, ctrl_in = sim.bind("qpos"), sim.bind("qvel"), sim.bind("ctrl")
     xfrc, site, sensors = sim.bind("xfrc_applied"), sim.bind("site_xpos"), sim.bind("sensordata")
+    subtree_com = sim.bind("subtree_com")
     if qpos0 is None and cfg.start == "settled":  # the model's own equilibrium, float64
         qpos0 = settled_qpos(model)
     if qpos0 is not None:
         qpos[:] = qpos0
+    if qvel0 is not None:
+        qvel[:] = qvel0
     sim.forward()
     s = site_ids(model)
     ankles, knees = [s["ankle_l"], s["ankle_r"]], [s["knee_l"], s["knee_r"]]
@@ -206,6 +211,8 @@ def rollout(
             return forces, site[:, ankles, 2] - bcfg.foot_radius <= bcfg.contact_height
         return forces, forces > bcfg.contact_force
 
+    com0 = subtree_com[:, 1, 0].copy()  # the torso's subtree: the whole body
+    com = com0.copy()
     stage = np.zeros(B, np.int64)
     t0 = np.zeros(B)
     q_start = qpos @ _SEED.T
@@ -261,13 +268,15 @@ def rollout(
         touchdowns += np.where(alive[:, None], touchdown, 0)
         diverged |= alive & bad
         fall = np.where(fell, t + dt, fall)
+        com = np.where(alive, subtree_com[:, 1, 0], com)  # alive at the step's start: its end state counts
         alive &= ~fell
         if cfg.record_every and (i + 1) % cfg.record_every == 0:
             record((i + 1) * dt)
     if walking:  # `step_hold`: a landing counts if the episode is alive hold steps later, or at its end
         last = np.where(alive, n - 1, np.round(fall / dt).astype(np.int64) - 1 - cfg.hold_steps(dt))
         steps = np.array([int(np.sum(landed[b, : max(last[b] + 1, 0)])) for b in range(B)], np.int64)
-    out = NativeResult(alive=alive, fall_time=fall, diverged=diverged, steps=steps, touchdowns=touchdowns)
+    out = NativeResult(alive=alive, fall_time=fall, diverged=diverged, steps=steps, touchdowns=touchdowns,
+                       distance=com - com0)  # fmt: skip
     if frames:
         out.time = np.array([f[0] for f in frames])
         out.qpos, out.qvel, out.torque, out.contacts = (np.stack([f[k] for f in frames], axis=1) for k in (1, 2, 3, 4))
