@@ -2,18 +2,22 @@
 benchmarks: results/bench.md)."""
 
 import pytest
+from test_run_loop import TOY
 
 from mjx_biped.errors import ConfigError
 from mjx_biped.tools import bench_figures
 
-TINY = ["run.generations=2", "run.population=8", "episode.duration=0.1", "log.checkpoint_every=0"]
+TINY = ["run.generations=2", "run.population=8", "log.checkpoint_every=0"]
 
 
 def test_a_child_run_reports_its_summary_and_fills_the_cache(tmp_path):
-    """default.toml, tiny, in a child process with a fresh compile cache (a cached program is the program:
+    """An experiment file (the run loop's toy: its plumbing is the biped's, tests/test_run_loop.py), tiny,
+    in a child process with a fresh compile cache (a cached program is the program, the biped's too:
     tests/test_program_cache.py)."""
+    toy = tmp_path / "toy.toml"
+    toy.write_text(TOY)
     on = {"MJX_BIPED_PROGRAM_CACHE": "on"}  # as a user runs it (conftest turns it off for the suite)
-    first = bench_figures.evolve("default.toml", tmp_path / "a", TINY, tmp_path / "cache", False, 600, env=on)
+    first = bench_figures.evolve(str(toy), tmp_path / "a", TINY, tmp_path / "cache", False, 600, env=on)
     assert first["generations_done"] == 2 and first["population"] == 8
     assert first["process_wall_s"] > first["wall_s"] > first["compile_s"] > 0
     assert "--no-mcap" in first["command"] and "run.population=8" in first["command"]

@@ -2,7 +2,6 @@
 
 import math
 
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
@@ -119,8 +118,9 @@ def test_pyramid_edge_forces_sum_to_the_normal_force(native_model):
 
 def test_mjx_foot_forces_match_native(biped, native_model):
     """The same loaded, asymmetric state: MJX's foot normal forces (float32 efc_force) match
-    native mj_contactForce per foot to float32 precision (measured 1e-6 relative)."""
-    from mujoco import mjx
+    native mj_contactForce per foot to float32 precision (measured 1e-6 relative). (MJX's forward is
+    tests/sim_programs.py's jitted one, which test_ground_measures.py also runs.)"""
+    import sim_programs as sp
 
     d = mujoco.MjData(native_model)
     d.qpos[:] = [0.0, -0.009, 0.0, 0.15, -0.05, -0.1, 0.0]  # feet apart, pressed in unevenly
@@ -129,7 +129,7 @@ def test_mjx_foot_forces_match_native(biped, native_model):
     for i in range(d.ncon):
         mujoco.mj_contactForce(native_model, d, i, f)
         want[list(model.foot_geom_ids(native_model)).index(next(g for g in d.contact.geom[i] if g != 0))] += f[0]
-    dx = mjx.forward(biped.mx, mjx.make_data(biped.mx).replace(qpos=jnp.asarray(d.qpos, jnp.float32)))
+    dx = sp.forward(biped, d.qpos)
     got = np.asarray(coords.foot_forces(biped, dx))
     assert want.min() > 20.0 and abs(want[0] - want[1]) > 20.0  # both loaded, unequally
     np.testing.assert_allclose(got, want, rtol=1e-5)

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import e2e_configs
 import pytest
 
 from mjx_biped import cpu_codegen, provenance
@@ -77,34 +78,41 @@ def test_this_process_runs_pinned():
     assert {k: b[k] for k in want} == want
 
 
-PROBE = r"""
+_EPISODES = r"""
 import hashlib, json, sys
-import mjx_biped
 import jax, jax.numpy as jnp, numpy as np
 from mjx_biped import provenance
-from mjx_biped.sim import controllers, disturbance, episode, model
-b = model.load(model.BipedConfig(iterations=1, ls_iterations=4))
-cfg = episode.EpisodeConfig(duration=0.3)
-ctrls = jax.tree_util.tree_map(lambda a: jnp.stack([a, a]), controllers.manual_pd())
-pushes = disturbance.impulse_sweep([20.0, -20.0], start=0.05)
-m = episode.rollout(b, ctrls, pushes, cfg)
-h = hashlib.sha256(b"".join(np.asarray(a).tobytes() for a in jax.tree_util.tree_leaves(m))).hexdigest()[:16]
+out = {"bits": provenance.bits()}
+if "dot-only" not in sys.argv:  # the manual PD's episodes under the MJX end-to-end tests' pushes
+    sys.path.insert(0, TESTS)
+    import e2e_configs
+    from mjx_biped.problem.resimulate import Resimulator
+    from mjx_biped.sim import controllers, model
+    exp = e2e_configs.stand()
+    resim = Resimulator(exp.spec(), model.mjcf(exp.biped), exp.log.record_every)
+    r = e2e_configs.fresh_thread(resim, controllers.manual_pd())  # their program (the session cache has it)
+    leaves = jax.tree_util.tree_leaves((r.fitness, r.metrics, r.trajectory))
+    out["digest"] = hashlib.sha256(b"".join(np.asarray(a).tobytes() for a in leaves)).hexdigest()[:16]
 a = jnp.asarray(np.random.default_rng(0).standard_normal((7, 7)), jnp.float32)
-dot = hashlib.sha256(np.asarray(jax.jit(jnp.matmul)(a, a)).tobytes()).hexdigest()[:16]  # unfused: oneDNN
-print("RESULT " + json.dumps({"digest": h, "dot": dot, "bits": provenance.bits()}))
-"""
+out["dot"] = hashlib.sha256(np.asarray(jax.jit(jnp.matmul)(a, a)).tobytes()).hexdigest()[:16]  # unfused: oneDNN
+print("RESULT " + json.dumps(out))
+""".replace("TESTS", repr(str(Path(__file__).parent)))
+PROBE = e2e_configs.SESSION_CACHE + _EPISODES
 
 
-def _probes(*settings: tuple[str | None, dict[str, str]]) -> list[dict]:
-    """PROBE's result under each (XLA_FLAGS or None, extra environment), the processes run side by side."""
+def _probes(*settings: tuple[str | None, dict[str, str], bool]) -> list[dict]:
+    """PROBE's result under each (XLA_FLAGS or None, extra environment, whether it runs the episodes), the
+    processes run side by side; XLA's compile cache is the test session's (a program compiled under the
+    same flags is loaded)."""
     procs = []
-    for flags, extra in settings:
+    for flags, extra, episodes in settings:
         env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "ONEDNN_MAX_CPU_ISA", cpu_codegen.MARK)}
         if flags is not None:
             env["XLA_FLAGS"] = flags
         env.update(extra)
         env.update(JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
-        procs.append(subprocess.Popen([sys.executable, "-c", PROBE], env=env, stdout=subprocess.PIPE,
+        args = [] if episodes else ["dot-only"]
+        procs.append(subprocess.Popen([sys.executable, "-c", PROBE, *args], env=env, stdout=subprocess.PIPE,
                                       stderr=subprocess.PIPE, text=True))  # fmt: skip
     out = []
     for p in procs:
@@ -118,19 +126,23 @@ def _probes(*settings: tuple[str | None, dict[str, str]]) -> list[dict]:
 def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
     """The same episodes under the pin (set by mjx_biped, or the same settings by hand) and under
     other instruction sets: XLA's SSE4_2 code (no FMA) gives other episodes, oneDNN's SSE4.1 kernels
-    another product of the dots XLA leaves to it."""
-    pinned, by_hand, other, onednn = _probes(
-        (None, {}),
-        (PIN, {"ONEDNN_MAX_CPU_ISA": "AVX2"}),
-        ("--xla_cpu_max_isa=SSE4_2", {}),
-        (None, {"ONEDNN_MAX_CPU_ISA": "SSE41"}),
+    another product of the dots XLA leaves to it. The pinned episodes run first: they are the MJX
+    end-to-end tests' champion re-simulation (tests/e2e_configs.py), found in the session's compile cache
+    when another test compiled it, and the same settings by hand are the same XLA flags, so that process
+    loads their program."""
+    with e2e_configs.compiling("stand"):
+        (pinned,) = _probes((None, {}, True))
+    other, by_hand, onednn = _probes(
+        ("--xla_cpu_max_isa=SSE4_2", {}, True),
+        (PIN, {"ONEDNN_MAX_CPU_ISA": "AVX2"}, True),
+        (None, {"ONEDNN_MAX_CPU_ISA": "SSE41"}, False),
     )
     assert (
         pinned["bits"]["cpu_isa"] == by_hand["bits"]["cpu_isa"] == "AVX2" and pinned["bits"]["cpu_onednn_isa"] == "AVX2"
     )
     assert pinned["digest"] == by_hand["digest"] and pinned["dot"] == by_hand["dot"]
     assert other["bits"]["cpu_isa"] == "SSE4_2" and other["digest"] != pinned["digest"]
-    assert onednn["bits"]["cpu_onednn_isa"] == "SSE41" and onednn["dot"] != pinned["dot"]
+    assert onednn["bits"]["cpu_onednn_isa"] == "SSE41" and onednn["dot"] != pinned["dot"]  # a dot: no episodes
 
 
 @pytest.mark.parametrize(

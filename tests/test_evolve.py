@@ -1,6 +1,7 @@
-"""`run_evolution` on a tiny PD standing search in MJX: the biped end to end (the run loop itself is
-tests/test_run_loop.py's, on the toy). The search starts from random gains; its champion must stand
-through the seed's push in a fresh episode; the loggers get the biped's spec, model and controllers;
+"""`run_evolution` on a tiny PD standing search in MJX (tests/data/e2e_stand.toml, the MJX end-to-end
+tests' one experiment): the biped end to end (the run loop itself is tests/test_run_loop.py's, on the
+toy). The search starts from random gains; its champion must stand through the seed's push, forwards
+and backwards, in fresh episodes; the loggers get the biped's spec, model and controllers;
 the MCAP log replays bit for bit, and says which champions did not reproduce their GA score alone.
 """
 
@@ -8,90 +9,51 @@ from __future__ import annotations
 
 import json
 
+import e2e_configs
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_run_loop import Recorder
 
 from mjx_biped.cli.main import main
 from mjx_biped.log import LOG_NAME, ChampionLogger, read_log
-from mjx_biped.problem import experiment
 from mjx_biped.problem.biped import BipedProblem
-from mjx_biped.problem.evaluate import champion_episodes, score_jit
-from mjx_biped.run.loop import run_evolution
+from mjx_biped.problem.evaluate import champion_episodes
 from mjx_biped.sim import model
 
-TINY = """
-[run]
-name = "tiny"
-seed = 0
-generations = 4
-population = 16
-
-[model]
-motor_limit = inf  # the seed's unlimited motors, as experiments/stand_ga_pd.toml: random high-Kd PDs fall
-
-[episode]
-duration = 0.6
-
-[disturbance]
-scenarios = [[{ force = 20000.0, start = 0.2, length = 0.001 }]]
-
-[genome]
-encoder = "pd"
-init = "random"
-
-[fitness]
-name = "standing"
-
-[log]
-checkpoint_every = 2
-"""
-
 
 @pytest.fixture(scope="module")
-def tiny_file(tmp_path_factory):
-    p = tmp_path_factory.mktemp("exp") / "tiny.toml"
-    p.write_text(TINY)
-    return p
+def full():
+    """The 4-generation run of data/e2e_stand.toml, with a recording sink and the champion log (made once
+    per process: tests/e2e_configs.py)."""
+    return e2e_configs.stand_run()
 
 
-def _logger(path, exp):
-    return ChampionLogger(path / LOG_NAME, record_dt=exp.log.record_every * exp.biped.timestep)
-
-
-@pytest.fixture(scope="module")
-def full(tiny_file, tmp_path_factory):
-    """The 4-generation run, with a recording sink and the champion log."""
-    sink, exp = Recorder(), experiment.load(tiny_file)
-    out = tmp_path_factory.mktemp("runs") / "full"
-    return run_evolution(exp, out, sinks=[sink, _logger(out, exp)]), sink
-
-
-def test_champion_stands_through_the_seed_push(full, tiny_file):
+def test_champion_stands_through_the_seed_push(full):
     result, _ = full
-    exp = experiment.load(tiny_file)
+    exp = e2e_configs.stand()
     h = result.history.columns
     assert h["fitness_mean"][0] < h["fitness_best"][0] - 1.0  # the random start has fallers
     assert h["fitness_mean"][-1] > h["fitness_mean"][0]  # and selection removes them
+    # the champion alone, in fresh episodes (the genome decoded here, the model, pushes and objective
+    # from the experiment, not from the run's logged JSON): it stands through the seed's push both ways
     genome = np.asarray(result.champion["genome"], np.float32)
-    ctrl = jax.tree_util.tree_map(lambda a: a[None], exp.encoder.decode(genome))
-    fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective)
-    assert bool(metrics.alive[0, 0]) and not bool(metrics.diverged[0, 0])
-    assert float(metrics.time_alive[0, 0]) == pytest.approx(exp.objective.episode.duration, rel=1e-3)
+    with jax.default_device(jax.devices("cpu")[0]):  # where the run re-simulates its champions
+        fit, _, metrics, _ = champion_episodes(model.load(exp.biped), exp.encoder.decode(genome), exp.scenarios,
+                                               exp.objective, exp.log.record_every)  # fmt: skip
+    assert metrics.alive.shape == (2,) and bool(np.all(metrics.alive)) and not bool(np.any(metrics.diverged))
+    np.testing.assert_allclose(metrics.time_alive, exp.objective.episode.duration, rtol=1e-3)
     # the reported fitness is the champion alone, bit for bit (on the CPU, with the log's frames);
-    # the GA's score beside it comes from its batch of 16, another XLA program: they agree to
-    # float32 accumulation over the episode (measured: -0.0038037540 vs -0.0038039007)
-    alone = champion_episodes(model.load(exp.biped), exp.encoder.decode(genome), exp.scenarios, exp.objective,
-                              exp.log.record_every)  # fmt: skip
-    assert float(alone[0]) == result.champion["fitness"] and result.champion["reproduces"] is True
-    assert float(fit[0]) == pytest.approx(result.champion["ga_fitness"], rel=1e-3)
+    # the GA's score beside it comes from a batch of its children, another XLA program: they agree to
+    # float32 accumulation over the episode (measured: the same bits here; -0.0038037540 vs -0.0038039007
+    # in a 0.6 s episode)
+    assert float(fit) == result.champion["fitness"] and result.champion["reproduces"] is True
+    assert float(fit) == pytest.approx(result.champion["ga_fitness"], rel=1e-3)
 
 
-def test_sinks_are_told_everything(full, tiny_file):
+def test_sinks_are_told_everything(full):
     result, sink = full
-    exp = experiment.load(tiny_file)
+    exp = e2e_configs.stand()
     assert len(sink.started) == 1 and sink.closed == 1
     spec, mjcf, config_toml, metadata = sink.started[0]
     assert spec.gene_names == exp.encoder.gene_names and spec.objective == exp.objective and spec.seed == 0
@@ -105,7 +67,7 @@ def test_sinks_are_told_everything(full, tiny_file):
         assert r.resim.terms == {t: h[f"{t}_resim"][r.generation] for t in r.terms}
         assert r.best_ever_fitness == h["best_ever"][r.generation]
         np.testing.assert_array_equal(r.genome, result.history.champions[r.generation])
-        assert r.controller.K.shape == (1, 6, 12) and r.metrics["alive"].shape == (1,)
+        assert r.controller.K.shape == (1, 6, 12) and r.metrics["alive"].shape == (2,)  # 2 scenarios
         assert set(r.terms) == set(exp.objective.fitness.default_weights)
         assert r.stats["generation"] == r.generation and "steps_per_s" in r.stats
 
@@ -166,11 +128,11 @@ class _BoostedExperiment:
 
 
 @pytest.fixture(scope="module")
-def boosted(tiny_file, tmp_path_factory):
-    exp = experiment.load(tiny_file, ["run.generations=3"])
+def boosted(tmp_path_factory):
+    exp = e2e_configs.stand("run.generations=3")
     out = tmp_path_factory.mktemp("runs") / "boosted"
-    logger = _Reusing(out / LOG_NAME, record_dt=exp.log.record_every * exp.biped.timestep)
-    return exp, run_evolution(_BoostedExperiment(exp), out, sinks=[logger]), logger
+    logger = e2e_configs.logger(out, exp, _Reusing)
+    return exp, e2e_configs.run_stand(_BoostedExperiment(exp), out, sinks=[logger]), logger
 
 
 def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys):

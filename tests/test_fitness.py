@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import sim_programs as sp
 
 import fitness
 import genomes
@@ -18,9 +19,10 @@ from mjx_biped.sim import episode as E
 _load_all()
 NAMES = sorted(fitness.REGISTRY)
 
-# The same episode, batch and push shapes as tests/test_genomes.py, so one compile serves both.
-CFG = E.EpisodeConfig(duration=0.6)
-B = 8
+# tests/sim_programs.py's `short` program (metrics in early-exit chunks; tests/test_episode.py compares
+# it with the plain one test_genomes.py runs).
+CFG = sp.SHORT
+B = sp.SHORT_BATCH
 POP = {  # Kp, Kd for ankle, knee, hip (both legs)
     "manual": [1000, 1000, 1000, 100, 100, 100],
     "zero": [0, 0, 0, 0, 0, 0],
@@ -36,11 +38,12 @@ ROW = {k: i for i, k in enumerate(POP)}
 
 @pytest.fixture(scope="module")
 def metrics(biped) -> E.Metrics:
-    """The seed's 20 N s push at 0.1 s on each PD of POP, 0.6 s episodes."""
+    """The seed's 20 N s push at 0.1 s on each PD of POP, 0.85 s episodes."""
     enc = genomes.get("pd")
     ctrls = jax.jit(jax.vmap(enc.decode))(jnp.asarray(list(POP.values()), jnp.float32))
     pushes = D.push(np.full((B, 1), D.SEED_FORCE), np.full((B, 1), 0.1), np.full((B, 1), 0.001))
-    return E.rollout(biped, ctrls, pushes, CFG)[0]
+    m, _ = sp.short(biped, ctrls, pushes, cfg=CFG)
+    return jax.tree_util.tree_map(jnp.asarray, m)
 
 
 def scores(name, m, weights=None):

@@ -2,30 +2,21 @@
 
 The walker must take at least 10 real (alternating) steps and then stand still, with
 load-limited ankles and 300 N m motors, and walk on for 20 s when its step cycles.
+The ten-step walk is tests/sim_programs.py's `walk` program, which tests/test_solver_setting.py
+also runs.
 """
 
-import json
-from pathlib import Path
-
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
+import sim_programs as sp
 
 import genomes
 from genomes.gait import MIRROR, MIRROR12
-from mjx_biped.sim import disturbance as D
 from mjx_biped.sim import episode as E
 from mjx_biped.sim import model
 from mjx_biped.sim.gait_metrics import gait_metrics
 
-HAND = Path(__file__).resolve().parents[1] / "experiments" / "hand_walker.json"
-
-
-def hand_genome() -> jnp.ndarray:
-    doc = json.loads(HAND.read_text())
-    assert doc["gene_names"] == list(genomes.get("gait").gene_names)
-    return jnp.asarray(doc["genome"], jnp.float32)
+hand_genome = sp.hand_genome  # asserts the file's gene names are the encoder's
 
 
 def test_stages_mirror_each_other_and_switch_on_the_swing_foot():
@@ -44,18 +35,16 @@ def test_stages_mirror_each_other_and_switch_on_the_swing_foot():
 
 @pytest.fixture(scope="module")
 def load_biped():
-    return model.load(model.BipedConfig(ankle="load"))
+    return model.load(sp.LOAD)
 
 
 def run(biped, steps: int, duration: float):
-    ctrl = jax.tree_util.tree_map(lambda a: a[None], genomes.get("gait", steps=steps).decode(hand_genome()))
-    none = D.push(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
-    m, _ = E.rollout(biped, ctrl, none, E.EpisodeConfig(duration=duration))
-    return jax.tree_util.tree_map(lambda a: np.asarray(a)[0], m)
+    return sp.walk(biped, sp.walker(steps), E.EpisodeConfig(duration=duration))
 
 
 def test_hand_walker_takes_ten_steps_and_stands(load_biped):
     assert load_biped.config.ankle == "load" and load_biped.config.motor_limit == 300.0
+    assert sp.WALK.duration == 12.0
     m = run(load_biped, 10, 12.0)
     g = {k: float(v) for k, v in gait_metrics(m, 12.0).items()}
     assert m.alive and not m.diverged

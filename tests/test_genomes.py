@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import sim_programs as sp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -250,9 +251,10 @@ def test_extreme_genes_decode_without_raising(variant, data):
 
 # ---- pd under non-finite / extreme genes: a short batched episode, never a crash ----
 
-# The same episode, batch and push shapes as tests/test_fitness.py, so one compile serves both.
-PD_CFG = E.EpisodeConfig(duration=0.6)
-PD_BATCH = 8
+# tests/sim_programs.py's `short` program, metrics of every step (no early exit): the one
+# tests/test_episode.py compares with the early-exit one test_fitness.py runs.
+PD_CFG = sp.SHORT_PLAIN
+PD_BATCH = sp.SHORT_BATCH
 
 
 @pytest.fixture(scope="module")
@@ -260,7 +262,7 @@ def pd_rollout(biped):
     enc = genomes.get("pd")
     pushes = D.push(np.full((PD_BATCH, 1), D.SEED_FORCE), np.full((PD_BATCH, 1), 0.1), np.full((PD_BATCH, 1), 0.001))
     decode = jax.jit(jax.vmap(enc.decode))
-    return lambda pop: E.rollout(biped, decode(jnp.asarray(pop, jnp.float32)), pushes, PD_CFG)[0]
+    return lambda pop: sp.short(biped, decode(jnp.asarray(pop, jnp.float32)), pushes, cfg=PD_CFG)[0]
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -1,27 +1,30 @@
 """Ground measurements say what they measure: the floor's force is the contact solver's, and
 foot slip is sliding at the contact, not the foot sphere's rolling."""
 
-import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
-from mujoco import mjx
+import sim_programs as sp
 
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import coords, disturbance, model
-from mjx_biped.sim.episode import EpisodeConfig, _rolled_x, broadcast, initial_data, rollout
+from mjx_biped.sim.episode import _rolled_x
 
 LOW_MU = 0.02  # 15 N of friction: the seed push must slide the feet (40 N to stop the body in 0.5 s)
+# the frames compared with native MuJoCo: every 60th step from step 20 (not frame 0: its feet touch
+# at dist 2e-8 in float32, 0 in float64)
+FRAMES = slice(20, None, 60)
 
 
 @pytest.fixture(scope="module")
 def slippery():
-    """The manual PD on a slippery floor, unpushed and under the seed's 20 N s push, with frames."""
+    """The manual PD on a slippery floor, unpushed and under the seed's 20 N s push, every step recorded:
+    tests/sim_programs.py's `short` program (friction is an array of the model, not part of the
+    program: the one test_walking_metrics.py and test_native.py run on the default model)."""
     biped = model.load(model.BipedConfig(friction=LOW_MU))
-    c, p = broadcast(ctl.manual_pd(), disturbance.impulse_sweep([0.0, 20.0], start=0.2))
-    m, tr = rollout(biped, c, p, EpisodeConfig(duration=0.6, record_every=20))
-    return biped, jax.tree_util.tree_map(np.asarray, m), jax.tree_util.tree_map(np.asarray, tr)
+    m, tr = sp.short(biped, [ctl.manual_pd()] * 2, disturbance.impulse_sweep([0.0, 20.0], start=0.2))
+    return biped, m, tr
 
 
 def _native_ground_force(mm: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
@@ -41,22 +44,24 @@ def _native_ground_force(mm: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray)
 def test_ground_force_is_mj_contact_force_of_native_mujoco(slippery):
     biped, _, tr = slippery
     mm = model.native_model(biped.config)
-    forward = jax.jit(lambda q, v: coords.ground_force(biped, mjx.forward(biped.mx, initial_data(biped).replace(
-        qpos=q, qvel=v))))  # fmt: skip
+
+    def forward(q, v):
+        return coords.ground_force(biped, sp.forward(biped, q, v))
+
     weight = model.TOTAL_MASS * model.GRAVITY
     n_frames = tr.qpos.shape[1]
     checked = 0
     for e in range(2):
-        for k in range(1, n_frames, 3):  # not frame 0: its feet touch at dist 2e-8 in float32, 0 in float64
+        for k in range(n_frames)[FRAMES]:
             q, v = tr.qpos[e, k], tr.qvel[e, k]
-            ours = np.asarray(forward(jnp.asarray(q), jnp.asarray(v)))
+            ours = np.asarray(forward(q, v))
             ref = _native_ground_force(mm, q.astype(np.float64), v.astype(np.float64))
             # float32 MJX vs float64 native, each 4 Newton iterations: within 0.5 % of the weight
             np.testing.assert_allclose(ours, ref, atol=5e-3 * weight)
             checked += 1
     assert checked >= 8
     # standing still, the floor carries the weight and pushes no way
-    still = np.asarray(forward(jnp.asarray(tr.qpos[0, -1]), jnp.asarray(tr.qvel[0, -1])))
+    still = np.asarray(forward(tr.qpos[0, -1], tr.qvel[0, -1]))
     assert still[1] == pytest.approx(weight, rel=2e-3) and abs(still[0]) < 1.0
 
 

@@ -15,6 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import e2e_configs
 import jax
 import numpy as np
 import pytest
@@ -23,7 +24,6 @@ from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from fitness.base import get as get_fitness
 from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError, LogError
@@ -33,9 +33,8 @@ from mjx_biped.problem.champion import ChampionRecord, RunSpec
 from mjx_biped.problem.resimulate import Resimulator
 from mjx_biped.provenance import code_digest
 from mjx_biped.sim import controllers as ctl
-from mjx_biped.sim import disturbance, model
 from mjx_biped.sim import gait_metrics as gait
-from mjx_biped.sim.episode import EpisodeConfig
+from mjx_biped.sim import model
 from mjx_biped.tools import replay
 
 RECORD_DT = 0.01
@@ -45,19 +44,19 @@ GAINS.append(GAINS[1])  # generation 2: the same champion again
 
 
 def make_spec() -> RunSpec:
-    """1.5 s episodes under the seed's push (20 N s at 1 s) forwards and backwards."""
-    force = np.array([[disturbance.SEED_FORCE], [-disturbance.SEED_FORCE]])
-    scenarios = disturbance.push(force, np.ones_like(force), np.full_like(force, disturbance.SEED_LENGTH))
-    objective = evaluate.Objective(EpisodeConfig(duration=1.5), get_fitness("standing"))
-    return RunSpec("test-log", 7, model.BipedConfig(), objective, scenarios, "pd", {"kd_max": 300.0}, GENE_NAMES)
+    """The MJX end-to-end tests' experiment (data/e2e_stand.toml: 0.3 s episodes under the seed's push,
+    20 N s at 0.1 s, forwards and backwards) with the time weighted 5, as a run of its own: its champions'
+    episodes are the same program as tests/test_sweep_biped.py's second member's (compiled once a session)."""
+    e2e = e2e_configs.stand(e2e_configs.TIME_5).spec()
+    return RunSpec("test-log", 7, e2e.biped, e2e.objective, e2e.scenarios, "pd", {"kd_max": 300.0}, GENE_NAMES)
 
 
 def make_record(g: int, spec: RunSpec, biped) -> ChampionRecord:
     kp, kd = GAINS[g % len(GAINS)]
     c = ctl.pd(kp, kd)
-    fit, terms, m, _ = jax.device_get(
-        evaluate.champion_episodes(biped, c, spec.scenarios, spec.objective, round(RECORD_DT / 0.001))
-    )
+    with jax.default_device(jax.devices("cpu")[0]):  # as the logger's re-simulation: the same compiled program
+        out = evaluate.champion_episodes(biped, c, spec.scenarios, spec.objective, round(RECORD_DT / 0.001))
+    fit, terms, m, _ = jax.device_get(out)
     metrics = {k: np.asarray(getattr(m, k)) for k in m.__dataclass_fields__}
     stats = {"fitness_best": float(fit), "fitness_mean": float(fit) - 1.0 - g, "fitness_std": 0.5}
     return ChampionRecord(g, np.array(kp + kd, np.float32), jax.device_get(c), float(fit),
@@ -84,7 +83,8 @@ WRITTEN: dict[str, int] = {}  # wall-clock ns just before and after shared_log()
 def shared_log() -> Path:
     path = Path(tempfile.mkdtemp(prefix="mjx-biped-log-")) / layout.LOG_NAME
     WRITTEN["before"] = time.time_ns()
-    write_log(path, 3)
+    with e2e_configs.compiling("time_5"):  # its re-simulation, tests/test_sweep_biped.py's second member's
+        e2e_configs.fresh_thread(write_log, path, 3)  # traced as in every module (e2e_configs.fresh_thread)
     WRITTEN["after"] = time.time_ns()
     return path
 
@@ -192,13 +192,15 @@ def test_log_holds_the_run_and_every_generation():
     # the gait metrics of the re-simulated (summary) and the GA's (champion) episodes, per scenario
     rec = make_record(1, spec, model.load(spec.biped))
     m = evaluate.Metrics(**rec.metrics)
-    assert g1.summary["gait"] == g1.champion["gait"] == frames.gait_dict(m, 1.5)
+    duration = spec.objective.episode.duration  # 0.3 s
+    assert g1.summary["gait"] == g1.champion["gait"] == frames.gait_dict(m, duration)
     got = g1.summary["gait"]
     assert list(got) == list(gait.UNITS) and all(len(v) == 2 for v in got.values())
-    assert got["time_to_fall"] == [1.5, 1.5] and got["steps"] == [0.0, 0.0]  # it stands, it does not walk
+    stood = float(np.float32(duration))
+    assert got["time_to_fall"] == [stood, stood] and got["steps"] == [0.0, 0.0]  # it stands, it does not walk
     assert got["torque_peak_ankle"] == [float(x) for x in np.maximum(m.torque_peak[:, 0], m.torque_peak[:, 3])]
     assert got["distance"] == [float(x) for x in m.com[:, 0] - m.com0[:, 0]] and got["torque_rms_hip"][0] > 0
-    assert g1.summary["frames"] == round(1.5 / RECORD_DT) + 1
+    assert g1.summary["frames"] == round(duration / RECORD_DT) + 1
     # the GA's number and the logged re-simulation agree here (same program on CPU)
     assert g1.fitness["fitness"] == g1.fitness["resim_fitness"] == g1.summary["fitness"]
     assert g1.summary["reproduces"] is g1.fitness["reproduces"] is g1.champion["reproduces"] is True
@@ -298,16 +300,19 @@ def test_existing_log_is_never_overwritten(tmp_path):
 
 # ---- crash safety ----
 
-_WRITER = """
+_WRITE_50 = """
 import sys
 sys.path.insert(0, {tests!r})
-import test_log
-test_log.write_log(test_log.Path({path!r}), 50, delay=0.05, announce=True)
+import e2e_configs, test_log
+e2e_configs.fresh_thread(test_log.write_log, test_log.Path({path!r}), 50, delay=0.05, announce=True)
 """
+# the writer loads the session's compiled re-simulation (shared_log's): its generations start at once
+_WRITER = e2e_configs.SESSION_CACHE + _WRITE_50
 
 
 def test_killed_run_keeps_every_completed_generation(tmp_path):
     """A real writer process, SIGKILLed while writing; the reader gets every generation it finished."""
+    shared_log()  # its program compiled (or loaded) here first, as the writer's
     path = tmp_path / layout.LOG_NAME
     script = _WRITER.format(tests=str(Path(__file__).parent), path=str(path))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(Path(__file__).parent.parent),

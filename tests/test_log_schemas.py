@@ -173,10 +173,10 @@ def test_validation_is_strict_and_checks_base64():
     bad = copy.deepcopy(traj)
     bad["fields"]["qpos"]["data"] = "not base64!"
     bad["fields"]["qpos"]["dtype"] = "float64"
-    bad["fields"]["qpos"]["shape"][0] = 151.0  # JSON Schema would count it an integer; a shape is not
+    bad["fields"]["qpos"]["shape"][0] = 31.0  # JSON Schema would count it an integer; a shape is not
     bad["extra"] = 1
     found = "\n".join(schema_check.errors(bad, layout.schema(name)))
-    assert "$.fields.qpos.shape[0]: 151.0 is not of type 'integer' (type)" in found
+    assert "$.fields.qpos.shape[0]: 31.0 is not of type 'integer' (type)" in found
     assert "$.fields.qpos.data: not valid base64 (contentEncoding)" in found
     assert "$.fields.qpos.dtype: 'float64' is not one of" in found and "'extra' was unexpected" in found
     assert "extra" not in "\n".join(schema_check.errors(bad, layout.schema(name), strict=False))

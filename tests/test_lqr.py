@@ -5,13 +5,14 @@ import json
 
 import numpy as np
 import pytest
+import sim_programs as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import block_diag
 
 from mjx_biped.cli.main import main
 from mjx_biped.errors import BipedError, ConfigError, LogError, ShapeError
-from mjx_biped.sim import controllers, disturbance, episode, linearize
+from mjx_biped.sim import controllers, disturbance, linearize
 from mjx_biped.sim import lqr_design as lqr
 from mjx_biped.sim.model import BipedConfig
 
@@ -65,12 +66,13 @@ def test_seed_gains_are_exact_on_the_contact_manifold(design):
 
 
 def test_stands_and_survives_the_seed_push_in_mjx(design, biped):
+    """2 s, the seed's push at 1 s: tests/sim_programs.py's `stand` program (tests/test_episode.py's)."""
     ctrl, _ = design
     zero = controllers.linear(np.zeros((6, 12)))
-    ctrls = controllers.stack([ctrl, ctrl, zero])
     seed = disturbance.SEED_FORCE * disturbance.SEED_LENGTH
     pushes = disturbance.impulse_sweep([0.0, seed, seed], start=1.0)
-    m, _ = episode.rollout(biped, ctrls, pushes, episode.EpisodeConfig(duration=2.0))
+    assert sp.STAND.duration == 2.0
+    m = sp.stand(biped, [ctrl, ctrl, zero], pushes)
     alive = np.asarray(m.alive)
     assert alive[0] and alive[1], np.asarray(m.fall_time)
     assert not alive[2]  # the push is real: without torques it knocks the biped over

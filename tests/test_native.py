@@ -9,21 +9,44 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+import sim_programs as sp
 from test_walking_metrics import ankle_pusher, thrower
 
 from mjx_biped.errors import ConfigError
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import disturbance, feet, model, native
-from mjx_biped.sim.episode import EpisodeConfig, broadcast, rollout
+from mjx_biped.sim.episode import EpisodeConfig, broadcast
+
+# MJX's side of the comparisons: tests/sim_programs.py's `short` batch, every step recorded (0.85 s; the
+# program test_walking_metrics.py, test_ground_measures.py and test_episode.py also run); native records
+# the same steps.
+PUSHED_PDS = [ctl.manual_pd(), ctl.pd([800, 600, 400], [60, 50, 40])]
+PD_PUSHES = disturbance.impulse_sweep([20.0, 10.0], start=0.2)
+BEND = np.array([0.0, 0.3, -0.15, 0.0, 0.3, -0.15])
+SHIFT = np.array([0.05, 0.2, -0.2, 0.05, 0.2, -0.2])
+STAGED = ctl.trajectory_pd([800, 800, 600], [60, 60, 50], targets=[BEND, SHIFT, np.zeros(6)],
+                           durations=[0.3, 0.3, 10.0], loop_to=-1)  # fmt: skip
 
 
-def test_mjx_matches_native_on_pd_standing_with_push(biped, native_model):
-    """1 s of manual-PD standing with the seed's push at 0.2 s: float32 MJX vs float64
-    native agree to 1e-3 (rad, m) over the whole trajectory."""
-    cfg = EpisodeConfig(duration=1.0, record_every=10)
-    c, p = broadcast(ctl.stack([ctl.manual_pd(), ctl.pd([800, 600, 400], [60, 50, 40])]),
-                     disturbance.impulse_sweep([20.0, 10.0], start=0.2))  # fmt: skip
-    m, tr = rollout(biped, c, p, cfg)
+@pytest.fixture(scope="module")
+def default_model_runs(biped):
+    """(metrics, trajectory) of [manual PD, softer PD] under the seed's push and a 10 N s one at 0.2 s,
+    and of the 3-stage trajectory PD unpushed: one batch."""
+    none = disturbance.impulse_sweep([0.0], start=0.0)
+    pushes = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), PD_PUSHES, none)
+    return sp.short(biped, [*PUSHED_PDS, STAGED], pushes, cfg=sp.SHORT_TRACE)
+
+
+def _rows(result, rows):
+    return tuple(jax.tree_util.tree_map(lambda a: a[rows], r) for r in result)
+
+
+def test_mjx_matches_native_on_pd_standing_with_push(biped, native_model, default_model_runs):
+    """0.85 s of manual-PD standing with the seed's push at 0.2 s (and a softer PD under 10 N s):
+    float32 MJX vs float64 native agree to 1e-3 (rad, m) over the whole trajectory, every step."""
+    cfg = sp.SHORT_TRACE
+    m, tr = _rows(default_model_runs, slice(0, 2))
+    c, p = broadcast(ctl.stack(PUSHED_PDS), PD_PUSHES)
     nr = native.rollout(native_model, biped.config, c, p, cfg, nthread=1)
     q = np.asarray(tr.qpos)
     assert q.shape == nr.qpos.shape
@@ -35,25 +58,22 @@ def test_mjx_matches_native_on_pd_standing_with_push(biped, native_model):
 
 def test_native_flags_divergence():
     """Huge gains on unlimited motors blow up both simulations (with the 300 N m default they
-    only saturate: tests/test_episode.py)."""
+    only saturate: tests/test_episode.py). MJX's run is test_walking_metrics.py's unlimited-motor program."""
     bcfg = model.BipedConfig(motor_limit=float("inf"))
-    cfg = EpisodeConfig(duration=0.3)
-    c, p = broadcast(ctl.stack([ctl.pd(1e9, 1e7)]), disturbance.impulse_sweep([20.0], start=0.05))
+    cfg = sp.SHORT_TRACE
+    huge, p = ctl.pd(1e9, 1e7), disturbance.impulse_sweep([20.0], start=0.05)
+    c, _ = broadcast(ctl.stack([huge]), p)
     nr = native.rollout(model.native_model(bcfg), bcfg, c, p, cfg, nthread=1)
-    m, _ = rollout(model.load(bcfg), c, p, cfg)
-    assert not nr.alive[0] and not bool(jax.device_get(m.alive)[0])
+    m, _ = sp.short(model.load(bcfg), [huge], p, cfg=cfg)
+    assert not nr.alive[0] and not bool(m.alive[0])
 
 
-def test_mjx_matches_native_on_a_staged_trajectory_controller(biped, native_model):
+def test_mjx_matches_native_on_a_staged_trajectory_controller(biped, native_model, default_model_runs):
     """A 3-stage PD with ramped targets switched on time (the walking controllers' machinery):
     bend the knees, shift the hips, come back; MJX and native agree to 1e-3 throughout."""
-    bend = np.array([0.0, 0.3, -0.15, 0.0, 0.3, -0.15])
-    shift = np.array([0.05, 0.2, -0.2, 0.05, 0.2, -0.2])
-    staged = ctl.trajectory_pd([800, 800, 600], [60, 60, 50], targets=[bend, shift, np.zeros(6)],
-                               durations=[0.3, 0.3, 10.0], loop_to=-1)  # fmt: skip
-    cfg = EpisodeConfig(duration=1.0, record_every=10)
-    c, p = broadcast(ctl.stack([staged]), disturbance.none())
-    m, tr = rollout(biped, c, p, cfg)
+    cfg = sp.SHORT_TRACE
+    m, tr = _rows(default_model_runs, slice(2, 3))
+    c, p = broadcast(ctl.stack([STAGED]), disturbance.none())
     nr = native.rollout(native_model, biped.config, c, p, cfg, nthread=1)
     assert int(np.asarray(tr.stage)[0, -1]) == 2  # it went through every stage
     assert np.abs(np.asarray(tr.qpos)).max() > 0.05
@@ -65,11 +85,12 @@ def test_mjx_matches_native_on_load_ankles_motor_limits_and_flight():
     """Load-limited ankles and 300 N m motors, the hip-height test off: a stander pushing its
     ankles with 200 N m (each limited to its load share) agrees to 1e-3 throughout; a jump
     (crouch, then Kp 5000 to straight legs) saturates the motors, leaves the ground and is
-    ended by the flight test at the same step on both."""
+    ended by the flight test at the same step on both. (tests/sim_programs.py's `FLIGHT_TRACE`
+    program, which test_episode.py's decimation test also runs.)"""
     bcfg = model.BipedConfig(ankle="load")
-    cfg = EpisodeConfig(duration=0.8, record_every=10, max_hip_height=float("inf"))
+    cfg = sp.FLIGHT_TRACE
     c, p = broadcast(ctl.stack([ankle_pusher(), thrower()]), disturbance.none())
-    m, tr = rollout(model.load(bcfg), c, p, cfg)
+    m, tr = sp.short(model.load(bcfg), [ankle_pusher(), thrower()], cfg=cfg)
     nr = native.rollout(model.native_model(bcfg), bcfg, c, p, cfg)
     q, tq = np.asarray(tr.qpos), np.asarray(tr.torque)
     np.testing.assert_allclose(q[0], nr.qpos[0], atol=1e-3)

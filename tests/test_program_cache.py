@@ -1,17 +1,18 @@
 """The program cache: a staged generation chunk found again, bit-identical to one traced here, and
 a damaged entry staged again."""
 
+from pathlib import Path
+
+import e2e_configs
 import jax
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mjx_biped.ga import GA, GAOptions
-from mjx_biped.problem import experiment
 from mjx_biped.problem.toy import ToyProblem
 from mjx_biped.run import program_cache
 from mjx_biped.run.generation import Generations
-from mjx_biped.run.loop import run_evolution
 
 G = 5
 TOY = ToyProblem(G, target=1.0)
@@ -64,31 +65,15 @@ def test_a_damaged_entry_is_staged_again(tmp_path, data):
     assert program_cache.compiled_chunk(engine, *args, 2, folder, "sphere")[1]  # staged again, whole
 
 
-TINY = """
-[run]
-name = "tiny"
-population = 8
-generations = 2
-[episode]
-duration = 0.2
-[disturbance]
-scenarios = [[{ force = 2000.0, start = 0.1, length = 0.001 }]]
-[log]
-checkpoint_every = 0
-"""
-
-
 def test_an_evolve_run_through_the_cache_is_the_run_without(tmp_path, monkeypatch):
+    """The MJX end-to-end tests' run (tests/e2e_configs.py: the suite's way, no program cache) and the same
+    experiment through the program cache, as a user runs it: a staged MJX chunk, the same run."""
+    plain, _ = e2e_configs.stand_run()
+    folder = Path(jax.config.jax_compilation_cache_dir) / "mjx-biped-programs"  # program_cache.folder()
+    before = set(folder.glob("chunk-*.jaxexport"))
     monkeypatch.setenv("MJX_BIPED_PROGRAM_CACHE", "on")  # conftest turns it off for the other tests
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY)
-    plain = run_evolution(experiment.load(path), tmp_path / "plain")
-    before = jax.config.jax_compilation_cache_dir
-    jax.config.update("jax_compilation_cache_dir", str(tmp_path / "cache"))
-    try:
-        cached = run_evolution(experiment.load(path), tmp_path / "cached")
-    finally:
-        jax.config.update("jax_compilation_cache_dir", before)
-    assert any((tmp_path / "cache" / "mjx-biped-programs").iterdir())
-    assert (tmp_path / "plain" / "champion.json").read_text() == (tmp_path / "cached" / "champion.json").read_text()
+    assert program_cache.folder() == folder
+    cached = e2e_configs.run_stand(e2e_configs.stand(), tmp_path / "cached")
+    assert set(folder.glob("chunk-*.jaxexport")) - before, "the run staged no program"
+    assert (plain.out_dir / "champion.json").read_text() == (tmp_path / "cached" / "champion.json").read_text()
     _same(plain.state, cached.state)

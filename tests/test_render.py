@@ -105,7 +105,7 @@ def test_replay_cli_renders(tmp_path, capsys):
     args = ["replay", str(shared_log()), "--render", str(out), "--renderer", "stick", "--fps", "10", "--scenario", "1"]
     assert main(args) == 0
     assert f"wrote {out} (matplotlib stick figure)" in capsys.readouterr().out
-    assert len(_frames(out)) == 16  # 1.5 s at 10 fps, and the first frame
+    assert len(_frames(out)) == 4  # 0.3 s at 10 fps, and the first frame (tests/test_log.py's episodes)
 
 
 def test_a_fall_is_labelled_and_ends_the_video_soon_after(tmp_path):

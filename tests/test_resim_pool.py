@@ -2,20 +2,25 @@
 
 from __future__ import annotations
 
+import e2e_configs
 import jax
 import numpy as np
 
-from mjx_biped.problem import experiment
 from mjx_biped.problem.biped import BipedProblem
 from mjx_biped.problem.resimulate import Resimulator, controller_json
 from mjx_biped.run.resim_workers import ResimPool
 from mjx_biped.sim import controllers, model
 
 
-def test_a_worker_process_re_simulates_bit_for_bit():
-    exp = experiment.load("experiments/default.toml", ["episode.duration=0.3"])
+def test_a_worker_process_re_simulates_bit_for_bit(monkeypatch):
+    exp = e2e_configs.stand()  # the MJX end-to-end tests' experiment
     here = Resimulator(exp.spec(), model.mjcf(exp.biped), exp.log.record_every)
     ctrls = [controllers.manual_pd(), controllers.pd([1500.0, 700.0, 400.0], [60.0, 40.0, 20.0])]
+    with e2e_configs.compiling("stand"):  # the other MJX end-to-end tests' re-simulation
+        mine = e2e_configs.fresh_thread(lambda: [here(c) for c in ctrls])
+    # the worker's JAX uses the session's compile cache: it loads the program compiled here (or by another test)
+    for k, v in e2e_configs.session_cache_env().items():
+        monkeypatch.setenv(k, v)
     pool = ResimPool(1)
     try:
         # what a member run hands its worker: the problem's builder and its re-simulator's recipe
@@ -23,9 +28,8 @@ def test_a_worker_process_re_simulates_bit_for_bit():
     finally:
         pool.close()
     assert len(there) == 2
-    for c, r in zip(ctrls, there, strict=True):
-        mine = here(c)
-        assert r.program == mine.program and r.fitness == mine.fitness and r.terms == mine.terms
-        for a, b in zip(jax.tree_util.tree_leaves((mine.metrics, mine.trajectory)),
+    for m, r in zip(mine, there, strict=True):
+        assert r.program == m.program and r.fitness == m.fitness and r.terms == m.terms
+        for a, b in zip(jax.tree_util.tree_leaves((m.metrics, m.trajectory)),
                         jax.tree_util.tree_leaves((r.metrics, r.trajectory)), strict=True):  # fmt: skip
             np.testing.assert_array_equal(a, b)

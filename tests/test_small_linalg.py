@@ -3,11 +3,12 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
+import sim_programs as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mjx_biped.sim import controllers, disturbance, small_linalg
-from mjx_biped.sim.episode import EpisodeConfig, rollout
+from mjx_biped.sim.episode import rollout
 from mjx_biped.tools import bench
 
 
@@ -62,26 +63,27 @@ def test_every_trace_of_a_small_matrix_is_unrolled_and_nothing_else(monkeypatch)
     assert "lapack_spotrf" in _lowered(solve_off)
 
 
+N = sp.STAND_BATCH
+SWEEP = disturbance.impulse_sweep(np.linspace(0.0, 150.0, N), start=0.3)  # 1 ms pushes, 0-150 N s
+
+
 def test_the_simulation_programs_call_no_library(biped):
     """An episode, its start (mjx.forward) included: no custom call at all, so XLA's code generation
-    alone decides its bits (`cpu_codegen`)."""
-    cfg = EpisodeConfig(duration=0.01)
-    ctrls = bench._batched(controllers.manual_pd(), 2)
-    text = jax.jit(rollout, static_argnames="cfg").lower(biped, ctrls, disturbance.impulse_sweep([0.0, 1.0]), cfg)
+    alone decides its bits (`cpu_codegen`). The program is tests/sim_programs.py's `stand`, the one
+    below and tests/test_episode.py, test_lqr.py and test_solver_setting.py run."""
+    ctrls, pushes = sp.stand_batch([controllers.manual_pd()] * N, SWEEP)
+    text = rollout.lower(biped, ctrls, pushes, sp.STAND)
     assert "custom_call" not in text.as_text()
 
 
 def test_rollout_unrolled_has_the_library_outcomes(biped, monkeypatch):
-    """The manual PD under an impulse sweep (1 ms pushes, 0-150 N s): the unrolled form gives the same
-    falls and fall times as the library (LAPACK here), final states to float32 rounding."""
-    cfg = EpisodeConfig(duration=1.5)
-    n = 48
-    ctrls = bench._batched(controllers.manual_pd(), n)
-    pushes = disturbance.impulse_sweep(np.linspace(0.0, 150.0, n), start=0.3)
-    unr = jax.tree_util.tree_map(np.asarray, rollout(biped, ctrls, pushes, cfg)[0])
+    """The manual PD under an impulse sweep (1 ms pushes at 0.3 s, 0-150 N s, 2 s episodes): the unrolled
+    form gives the same falls and fall times as the library (LAPACK here), final states to float32 rounding."""
+    ctrls = [controllers.manual_pd()] * N
+    unr = sp.stand(biped, ctrls, SWEEP)
     monkeypatch.setattr(small_linalg, "ENABLED", False)
     jax.clear_caches()  # the choice is made while tracing
-    lib = jax.tree_util.tree_map(np.asarray, rollout(biped, ctrls, pushes, cfg)[0])
+    lib = sp.stand(biped, ctrls, SWEEP)
     jax.clear_caches()
     assert (~lib.alive).sum() > 0 and lib.alive.sum() > 0  # the sweep crosses the fall boundary
     cmp = bench.compare_sweeps(lib, unr)

@@ -1,37 +1,34 @@
 """The experiments' solver (1 Newton iteration, 4 line-search iterations) keeps the outcomes of the
 default (4, 8): push survival and settling of standing controllers, steps and distance of a walker.
-(docs/perf-notes.md: on a GPU it is ~2x the speed; the experiment files set it.)"""
+(docs/perf-notes.md: on a GPU it is ~2x the speed; the experiment files set it.)
 
+The episodes are the shared programs of tests/sim_programs.py: the standing grid is `stand`'s batch
+(the default model, whose 4/8 program tests/test_episode.py and others use, and whose 1/4 program
+`mjx-biped bench` times in tests/test_bench.py), the walker test_gait.py's ten-step walk (4/8) and
+experiments/walk_hand.toml's (1/4, tests/test_walking_metrics.py)."""
+
+import dataclasses
 import json
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import sim_programs as sp
 
 import genomes
 from mjx_biped.problem import experiment
 from mjx_biped.sim import controllers, disturbance, model
-from mjx_biped.sim.episode import EpisodeConfig, rollout
 from mjx_biped.sim.gait_metrics import gait_metrics
 
-ROOT = Path(__file__).parent.parent
+ROOT = sp.ROOT
 FAST, DEFAULT = (1, 4), (4, 8)
 IMPULSES = np.linspace(-80.0, 80.0, 33)  # N s, 1 ms pushes at 0.5 s, both directions, 5 N s apart
+assert 2 * len(IMPULSES) == sp.STAND_BATCH
 
 
-def _biped(solver, **kw):
-    return model.load(model.BipedConfig(iterations=solver[0], ls_iterations=solver[1], **kw))
-
-
-def _standing(solver):
-    """The manual PD (first half of the batch) and the stand_ga_pd champion under the impulse grid."""
-    ctrls = jax.tree_util.tree_map(lambda a, b: jnp.stack([a] * len(IMPULSES) + [b] * len(IMPULSES)),
-                                   controllers.manual_pd(), _champion())  # fmt: skip
-    pushes = disturbance.impulse_sweep(np.concatenate([IMPULSES, IMPULSES]), start=0.5)
-    m, _ = rollout(_biped(solver, motor_limit=float("inf")), ctrls, pushes, EpisodeConfig(duration=2.0))
-    return jax.tree_util.tree_map(np.asarray, m)
+def _config(solver, base=None):
+    return dataclasses.replace(base or model.BipedConfig(), iterations=solver[0], ls_iterations=solver[1])
 
 
 def _champion():
@@ -39,15 +36,39 @@ def _champion():
     return genomes.get(doc["encoder"], **doc["encoder_options"]).decode(jnp.asarray(doc["genome"], jnp.float32))
 
 
+def _standing(solver):
+    """The manual PD (first half of the batch) and the stand_ga_pd champion under the impulse grid."""
+    ctrls = [controllers.manual_pd()] * len(IMPULSES) + [_champion()] * len(IMPULSES)
+    pushes = disturbance.impulse_sweep(np.concatenate([IMPULSES, IMPULSES]), start=0.5)
+    return sp.stand(model.load(_config(solver)), ctrls, pushes)
+
+
 @pytest.fixture(scope="module")
-def standing():
-    return {s: _standing(s) for s in (FAST, DEFAULT)}
+def standing_default():
+    return _standing(DEFAULT)
 
 
-@pytest.mark.parametrize("who", [0, 1], ids=["manual_pd", "stand_ga_pd_champion"])
-def test_standing_survival_and_settling_are_unchanged(standing, who):
+@pytest.fixture(scope="module")
+def standing_fast():
+    return _standing(FAST)
+
+
+PARTS = pytest.mark.parametrize("who", [0, 1], ids=["manual_pd", "stand_ga_pd_champion"])
+
+
+def _part(m, who):
     part = slice(who * len(IMPULSES), (who + 1) * len(IMPULSES))
-    fast, default = (jax.tree_util.tree_map(lambda a: a[part], standing[s]) for s in (FAST, DEFAULT))
+    return jax.tree_util.tree_map(lambda a: a[part], m)
+
+
+@PARTS
+def test_the_grid_crosses_the_fall_boundary(standing_default, who):
+    assert 0 < _part(standing_default, who).alive.sum() < len(IMPULSES)
+
+
+@PARTS
+def test_standing_survival_and_settling_are_unchanged(standing_default, standing_fast, who):
+    fast, default = _part(standing_fast, who), _part(standing_default, who)
     assert 0 < default.alive.sum() < len(IMPULSES)  # the grid crosses the fall boundary
     assert np.array_equal(fast.alive, default.alive), "a push survived at one setting falls at the other"
     both = fast.alive & default.alive
@@ -58,16 +79,23 @@ def test_standing_survival_and_settling_are_unchanged(standing, who):
     assert np.abs(fast.fall_time - default.fall_time)[fell].max() <= 0.005
 
 
-def test_walker_steps_and_distance_are_unchanged():
-    genome = jnp.asarray(json.loads((ROOT / "experiments/hand_walker.json").read_text())["genome"], jnp.float32)
-    ctrl = jax.tree_util.tree_map(lambda a: a[None], genomes.get("gait", steps=6).decode(genome))
-    none = disturbance.push(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)))
-    out = []
-    for s in (FAST, DEFAULT):
-        m, _ = rollout(_biped(s, ankle="load"), ctrl, none, EpisodeConfig(duration=6.0))
-        out.append({k: float(v[0]) for k, v in gait_metrics(m, 6.0).items()} | {"alive": bool(m.alive[0])})
-    fast, default = out
-    assert default["alive"] and fast["alive"] and default["steps"] == 6
+def _walk(solver):
+    m = sp.walk(model.load(_config(solver, sp.LOAD)), sp.walker(10))
+    return {k: float(v) for k, v in gait_metrics(m, sp.WALK.duration).items()} | {"alive": bool(m.alive)}
+
+
+@pytest.fixture(scope="module")
+def walk_default():
+    return _walk(DEFAULT)
+
+
+def test_the_walker_takes_its_ten_steps(walk_default):
+    assert walk_default["alive"] and walk_default["steps"] == 10
+
+
+def test_walker_steps_and_distance_are_unchanged(walk_default):
+    default, fast = walk_default, _walk(FAST)
+    assert default["alive"] and fast["alive"] and default["steps"] == 10
     assert fast["steps"] == default["steps"]
     assert fast["distance"] == pytest.approx(default["distance"], rel=0.01)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+import e2e_configs
 import numpy as np
 import pytest
 
@@ -24,7 +25,8 @@ def test_each_evaluation_is_a_valid_experiment(row, monkeypatch):
         file, sets = rows.evaluation(row, str(m.path / "config.toml"), str(m.path / "champion.json"))
     else:
         file, sets = rows.evaluation(row, row.experiment, None)
-    exp = experiment.load(file, sets)
+    with e2e_configs.compiling("lqr_study"):  # the analytic LQR of the study's model: tests/test_sweep_spec.py's too
+        exp = experiment.load(file, sets)
     assert (exp.population, exp.generations, exp.ga.elitism, exp.init_scale) == (2, 1, 1, 0.0)
     assert exp.log.record_every == rows.RECORD_EVERY and exp.log.checkpoint_every == 0
     impulse = (np.asarray(exp.scenarios.force) * np.asarray(exp.scenarios.length)).sum(axis=1)

@@ -7,6 +7,7 @@ import json
 import math
 from pathlib import Path
 
+import e2e_configs
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -320,7 +321,8 @@ def test_study_sweeps_are_five_seeds_with_seed_0_first():
     files = sorted(SWEEPS.glob("study_*.toml"))
     assert len(files) == 7
     for f in files:
-        s = spec.load(f)
+        with e2e_configs.compiling("lqr_study"):  # GA LQR from the analytic LQR: tests/test_study_rows.py's too
+            s = spec.load(f)
         seeds = [m.experiment.seed for m in s.members]
         assert seeds[0] == 0 and sorted(set(seeds)) == [0, 1, 2, 3, 4], f.name
         assert {m.experiment.population for m in s.members} == {1000}, f.name

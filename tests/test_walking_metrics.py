@@ -1,25 +1,26 @@
 """Walking metrics that a GA cannot game: gait_metrics, and scripted episodes in MJX.
 
-Episodes (0.8 s, every step recorded) of three scripted controllers on three models: the
+Episodes (0.85 s, every step recorded) of three scripted controllers on three models: the
 default (fixed 74 N m stance ankles, 300 N m motors), load-limited ankles with the
 stance-only rule off (so only the load limit can zero an unloaded ankle), unlimited motors.
-Step-counting holes are scripted event sequences in tests/test_feet.py.
+They are tests/sim_programs.py's `short` batch (the default model's program is the one
+tests/test_native.py, test_ground_measures.py and test_episode.py run; the unlimited one
+test_native.py's divergence case). Step-counting holes are scripted event sequences in tests/test_feet.py.
 """
 
 import dataclasses
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import sim_programs as sp
 
 from mjx_biped.sim import controllers as ctl
-from mjx_biped.sim import disturbance
-from mjx_biped.sim.episode import GRAVITY, EpisodeConfig, Metrics, broadcast, rollout
+from mjx_biped.sim.episode import GRAVITY, Metrics
 from mjx_biped.sim.gait_metrics import MIN_DISTANCE, UNITS, gait_metrics
 from mjx_biped.sim.model import HIP_HEIGHT, TOTAL_MASS, BipedConfig, load
 
-CFG = EpisodeConfig(duration=0.8, record_every=1)
+CFG = sp.SHORT_TRACE
 WEIGHT = TOTAL_MASS * GRAVITY
 LEVER = 74.0 / WEIGHT  # load mode: |tau| <= F_n * LEVER
 CROUCH = np.array([0.6, 1.2, -0.6, 0.6, 1.2, -0.6])  # thighs forward, knees bent, torso upright
@@ -45,13 +46,34 @@ def thrower() -> ctl.Controller:
     return ctl.staged([crouch, ctl.pd(5000.0, 100.0)], [0.4, np.inf])
 
 
+MODELS = {"fixed": BipedConfig(), "load": BipedConfig(ankle="load", stance_only_ankle=False),
+          "unlimited": BipedConfig(motor_limit=float("inf"))}  # fmt: skip
+
+
+def _run(biped):
+    """(metrics, trajectory) for [ankle_pusher, lifter, thrower], as numpy."""
+    return sp.short(biped, [ankle_pusher(), lifter(), thrower()], cfg=CFG)
+
+
 @pytest.fixture(scope="module")
-def runs(biped):
-    """{model: (metrics, trajectory)} for [ankle_pusher, lifter, thrower], as numpy."""
-    c, p = broadcast(ctl.stack([ankle_pusher(), lifter(), thrower()]), disturbance.none())
-    models = {"fixed": biped, "load": load(BipedConfig(ankle="load", stance_only_ankle=False)),
-              "unlimited": load(BipedConfig(motor_limit=float("inf")))}  # fmt: skip
-    return {k: jax.device_get(rollout(b, c, p, CFG)) for k, b in models.items()}
+def fixed(biped):
+    return _run(biped)
+
+
+@pytest.fixture(scope="module")
+def load_ankles():
+    return _run(load(MODELS["load"]))
+
+
+@pytest.fixture(scope="module")
+def unlimited():
+    return _run(load(MODELS["unlimited"]))
+
+
+@pytest.fixture
+def runs(fixed, load_ankles, unlimited):
+    """{model: (metrics, trajectory)}; one module fixture per model, so a test's setup compiles at most one."""
+    return {"fixed": fixed, "load": load_ankles, "unlimited": unlimited}
 
 
 def _ankles(tr, e):
@@ -59,19 +81,19 @@ def _ankles(tr, e):
     return np.abs(np.asarray(tr.torque)[e, 1:][:, [0, 3]]), np.asarray(tr.forces)[e, :-1]
 
 
-def test_double_support_ankle_torque_fixed_is_148(runs):
-    _, tr = runs["fixed"]
+def test_double_support_ankle_torque_fixed_is_148(fixed):
+    _, tr = fixed
     tau, _ = _ankles(tr, 0)
     both = np.asarray(tr.contacts)[0, :-1].all(axis=1)
     assert both.sum() > 600 and np.all(tau[both].sum(axis=1) == 148.0)
 
 
-def test_double_support_ankle_torque_load_shares_74(runs):
+def test_double_support_ankle_torque_load_shares_74(load_ankles):
     """Load mode: each ankle within its load x LEVER exactly, so both together within
     (F_l + F_r) x LEVER. The feet's total load is the weight plus M a_z: 1.12 M g at most
     here, while the body settles onto the contact in the first 0.15 s, and below M g after
     (it sinks): so the total is <= 74 x 1.12 throughout and <= 74 after 0.2 s."""
-    _, tr = runs["load"]
+    _, tr = load_ankles
     tau, forces = _ankles(tr, 0)
     assert np.all(tau <= forces * LEVER * (1 + 1e-6) + 1e-5)
     assert np.all(tau <= 74.0)  # and never more than a fully loaded foot (a landing spike buys nothing)
@@ -80,13 +102,13 @@ def test_double_support_ankle_torque_load_shares_74(runs):
     assert total[200:].max() <= 74.0 and total[100:300].min() > 70.0  # the limit binds
 
 
-def test_an_unloaded_foot_gets_no_ankle_torque_in_load_mode(runs):
+def test_an_unloaded_foot_gets_no_ankle_torque_in_load_mode(fixed, load_ankles):
     """The lifted right foot: in load mode ~0 in the air (<= 1 N x LEVER = 0.1 N m) and a few
     N m while it skims off; the fixed (stance-only) rule gives a skimming foot all 74 N m."""
-    tau, forces = _ankles(runs["load"][1], 1)
+    tau, forces = _ankles(load_ankles[1], 1)
     air, skim = forces[:, 1] < 1.0, (forces[:, 1] >= 1.0) & (forces[:, 1] < 30.0)
     assert air.sum() > 500 and tau[air, 1].max() <= 0.1 and skim.any() and tau[skim, 1].max() <= 3.0
-    tau, forces = _ankles(runs["fixed"][1], 1)
+    tau, forces = _ankles(fixed[1], 1)
     skim = (forces[:, 1] > 1.0) & (forces[:, 1] < 30.0)
     assert skim.any() and np.all(tau[skim, 1] == 74.0)
 
@@ -153,42 +175,26 @@ def test_gait_metrics_are_finite_when_nothing_happened():
     assert float(g_one["step_period"]) == 0.0 and float(g_one["step_length"]) == pytest.approx(0.2)
 
 
-_WALK_MJX = """
-import json, jax, jax.numpy as jnp, numpy as np
-from mjx_biped.problem import experiment
-from mjx_biped.sim import controllers as ctl, disturbance, model
-from mjx_biped.sim.episode import broadcast, rollout
-from mjx_biped.sim.gait_metrics import gait_metrics
-exp = experiment.load("experiments/walk_hand.toml", ["episode.duration=2.0"])
-c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
-m, _ = jax.device_get(rollout(model.load(exp.biped), c, p, exp.objective.episode))
-g = gait_metrics(m, exp.objective.episode.duration)
-print(json.dumps([bool(m.alive[0]), int(m.steps[0]), np.asarray(m.touchdowns)[0].tolist(),
-                  float(g["step_length"][0]), float(g["speed"][0])]))
-"""
-
-
 def test_a_real_walk_counts_every_step_on_mjx_and_native():
     """The hand-made walker (experiments/walk_hand.toml, load-limited ankles) for 2 s: every
     touchdown is a step, the feet alternate, and native MuJoCo counts the same.
 
-    The MJX half runs in a fresh process: late in the full suite, XLA's CPU compiler aborted
-    compiling this rollout (three runs; it compiles alone), a crash not yet understood."""
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
+    (Not the 12 s of the experiment: its ten steps end in a stand whose landings are no steps.) The MJX
+    half used to run in a fresh process: late in the full suite XLA's CPU compiler aborted compiling
+    it, the per-process memory-mapping limit that tests/conftest.py's `_free_compiled_programs` now
+    keeps the suite under."""
     from mjx_biped.problem import experiment
-    from mjx_biped.sim import model, native
+    from mjx_biped.sim import disturbance, model, native
+    from mjx_biped.sim.episode import broadcast
 
-    root = Path(__file__).resolve().parents[1]
-    out = subprocess.run([sys.executable, "-c", _WALK_MJX], cwd=root, capture_output=True, text=True, timeout=900)
-    assert out.returncode == 0, out.stderr[-2000:]
-    alive, steps, td, step_length, speed = json.loads(out.stdout.strip().splitlines()[-1])
+    exp = experiment.load(sp.ROOT / "experiments" / "walk_hand.toml", ["episode.duration=2.0"])
+    cfg = exp.objective.episode
+    ctrl = exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))
+    m = sp.walk(model.load(exp.biped), ctrl, cfg)
+    g = gait_metrics(m, cfg.duration)
+    alive, steps, td = bool(m.alive), int(m.steps), np.asarray(m.touchdowns).tolist()
     assert alive and steps == sum(td) >= 2 and abs(td[0] - td[1]) <= 1
-    assert step_length > 0.2 and speed > 0.2
-    exp = experiment.load(root / "experiments" / "walk_hand.toml", ["episode.duration=2.0"])
-    c, p = broadcast(ctl.stack([exp.encoder.decode(jnp.asarray(exp.start_genome(), jnp.float32))]), disturbance.none())
-    nr = native.rollout(model.native_model(exp.biped), exp.biped, c, p, exp.objective.episode)
+    assert float(g["step_length"]) > 0.2 and float(g["speed"]) > 0.2
+    c, p = broadcast(ctl.stack([ctrl]), disturbance.none())
+    nr = native.rollout(model.native_model(exp.biped), exp.biped, c, p, cfg)
     assert nr.steps[0] == steps and nr.touchdowns[0].tolist() == td
