@@ -107,6 +107,9 @@ class FrameDrawer:
         start = np.asarray(spec.scenarios.start)
         impulse = np.sum(force * length, axis=-1)
         self.labels = [f"s{e}: {impulse[e]:.3g} N s at {start[e].min():.3g} s" for e in range(force.shape[0])]
+        if spec.starts is not None:  # episode e * K + i: scenario e from training start i
+            k = spec.starts.count
+            self.labels = [f"{lab}, start {i}" for lab in self.labels for i in range(k)]
 
     def messages(self, g: int, base: int, traj: Trajectory, lanes: list[int]) -> Iterator[tuple[str, int, dict]]:
         """(topic, log time, message) in time order: /tf, /scene, then /s{e}/joints per frame."""

@@ -100,7 +100,7 @@ class ChampionLogger(GenerationSink):
         self._native = model.native_model(self._spec.biped, xml=mjcf)
         self._duration = self._spec.objective.episode.duration
         self._span = layout.span_ns(self._duration)
-        n_scen = int(self._spec.scenarios.force.shape[0])
+        n_scen = self._spec.episodes  # scenarios x training starts
         self._lanes = list(range(min(n_scen, max(self.scene_scenarios, 0))))
         self._drawer = frames.FrameDrawer(self._native, self._spec, self._record_every)
 

@@ -1,10 +1,13 @@
 """The biped problem for the run loop: decode each genome, score it in MJX under every scenario.
 
-The evaluation context is `(biped, scenarios, weights)`: the model's arrays, the push scenarios
-and the fitness weights, passed into the jitted generation as traced arguments, so experiments
-that differ only in their values (and a sweep over them) share one compiled program. What stays
-static is `ProblemKey` (the encoder, the episode, the fitness by name, the aggregate), the model
-config and the scenarios' shape. Each generation's champion is re-simulated alone on the CPU
+The evaluation context is `(biped, scenarios, starts, weights)`: the model's arrays, the push
+scenarios, the perturbed starts (the run's fixed K, or what fresh ones are drawn around; None: the
+episode's own start) and the fitness weights, passed into the jitted generation as traced
+arguments, so experiments that differ only in their values (and a sweep over them) share one
+compiled program. What stays static is `ProblemKey` (the encoder, the episode, the fitness by name,
+the aggregate), the model config and the scenarios' and starts' shapes. With fresh starts
+(`starts.draws = "generation"`) each generation draws K starts from its key for the whole
+population, elites included (`draws_per_generation`). Each generation's champion is re-simulated alone on the CPU
 (`problem.resimulate`): what the logs hold and `mjx-biped replay` reproduces.
 """
 
@@ -31,8 +34,21 @@ from mjx_biped.sim.coords import STATE_NAMES
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode import Metrics
 from mjx_biped.sim.episode_types import initial_metrics
+from mjx_biped.sim.perturb import Starts, traced_starts
+from mjx_biped.sim.settle import settled_qpos
+from mjx_biped.struct import pytree, static_field
 
-Context = tuple[model.Biped, Push, dict[str, jnp.ndarray]]
+
+@pytree
+class FreshStarts:
+    """What each generation's K fresh starts are drawn around: the base pose and the half-widths."""
+
+    base: jnp.ndarray  # (7,) the unperturbed start
+    widths: jnp.ndarray  # (4,) `StartNoise.widths()`
+    count: int = static_field(default=1)
+
+
+Context = tuple[model.Biped, Push, Starts | FreshStarts | None, dict[str, jnp.ndarray]]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -63,6 +79,13 @@ def with_weights(objective: Objective, weights: dict) -> Objective:
     return dataclasses.replace(objective, fitness=fit)
 
 
+def _base(exp: Any) -> np.ndarray:
+    """The unperturbed start fresh draws move (the experiment's: settled or exact)."""
+    if exp.objective.episode.start == "settled":
+        return np.asarray(settled_qpos(model.native_model(exp.biped)), np.float32)
+    return np.zeros(7, np.float32)
+
+
 class BipedProblem(Problem):
     """An experiment's biped problem (`Experiment.problem()`)."""
 
@@ -70,7 +93,10 @@ class BipedProblem(Problem):
         self.exp, self.encoder, self.objective = exp, exp.encoder, exp.objective
         self.name, self.timestep = exp.name, exp.biped.timestep
         self._decode = jax.vmap(exp.encoder.decode)
-        self.steps_per_genome = int(exp.scenarios.force.shape[0]) * exp.objective.episode.n_steps(exp.biped.timestep)
+        self.starts = 0 if exp.starts is None else exp.starts.count
+        self.draws_per_generation = self.starts > 0 and exp.start_draws == "generation"
+        self.episodes = int(exp.scenarios.force.shape[0]) * max(self.starts, 1)
+        self.steps_per_genome = self.episodes * exp.objective.episode.n_steps(exp.biped.timestep)
 
     @property
     def gene_names(self) -> tuple[str, ...]:
@@ -90,20 +116,29 @@ class BipedProblem(Problem):
     def program_key(self) -> Hashable:
         e = self.exp
         return (ProblemKey.of(self.encoder.name, e.encoder_options, self.objective), e.biped,
-                tuple(e.scenarios.force.shape))  # fmt: skip
+                tuple(e.scenarios.force.shape), self.starts, self.draws_per_generation)  # fmt: skip
 
     def context(self) -> Context:
-        return (model.load(self.exp.biped), self.exp.scenarios, weights_of(self.objective))
+        e = self.exp
+        starts: Starts | FreshStarts | None = e.starts
+        if self.draws_per_generation:
+            starts = FreshStarts(jnp.asarray(_base(e)), jnp.asarray(e.start_noise.widths()), self.starts)
+        return (model.load(e.biped), e.scenarios, starts, weights_of(self.objective))
 
-    def evaluate(self, context: Context, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Metrics]:
-        """(fitness (M,), terms, metrics (M, E)) of M genomes under every scenario."""
-        biped, scenarios, weights = context
-        return score(biped, self._decode(genomes), scenarios, with_weights(self.objective, weights))
+    def evaluate(
+        self, context: Context, genomes: jnp.ndarray, key: jax.Array | None = None
+    ) -> tuple[jnp.ndarray, dict, Metrics]:
+        """(fitness (M,), terms, metrics (M, E * K)) of M genomes under every scenario from every start;
+        fresh starts are drawn from `key` (the same for all M)."""
+        biped, scenarios, starts, weights = context
+        if isinstance(starts, FreshStarts):
+            starts = traced_starts(key, starts.base, starts.widths, starts.count)
+        return score(biped, self._decode(genomes), scenarios, with_weights(self.objective, weights), starts)
 
     def evaluation_shapes(self, context: Context) -> tuple[dict, Any]:
-        """(terms, metrics (E,)) of one genome, from the episodes' starting metrics: no simulation traced."""
-        _, scenarios, weights = context
-        shape = (1, scenarios.force.shape[0])
+        """(terms, metrics (E * K,)) of one genome, from the episodes' starting metrics: no simulation traced."""
+        _, scenarios, _, weights = context
+        shape = (1, self.episodes)
         start = initial_metrics(jnp.bool_(True), self.objective.episode.duration, jnp.zeros(2),
                                 jnp.zeros(len(STATE_NAMES)))  # fmt: skip
 
@@ -134,14 +169,19 @@ class BipedProblem(Problem):
 
     def headline(self) -> str:
         e = self.exp
-        return (f"{self.encoder.name} genome ({self.size} genes), {self.objective.fitness.name} fitness, "
-                f"{e.scenarios.force.shape[0]} scenario(s) of {self.objective.episode.duration:g} s")  # fmt: skip
+        how = "fresh each generation" if self.draws_per_generation else "fixed"
+        starts = f" x {self.starts} perturbed start(s) ({how})" if self.starts else ""
+        return (
+            f"{self.encoder.name} genome ({self.size} genes), {self.objective.fitness.name} fitness, "
+            f"{e.scenarios.force.shape[0]} scenario(s){starts} of {self.objective.episode.duration:g} s"
+        )
 
     def title(self) -> str:
         return f"{self.objective.fitness.name}, {self.encoder.name} genome"
 
     def summary_info(self) -> dict:
-        return {"scenarios": int(self.exp.scenarios.force.shape[0])}
+        return {"scenarios": int(self.exp.scenarios.force.shape[0]), "starts": self.starts,
+                "start_draws": self.exp.start_draws if self.starts else None}  # fmt: skip
 
     def champion_info(self) -> dict:
         return {"encoder": self.encoder.name, "encoder_options": self.exp.encoder_options,

@@ -11,6 +11,7 @@ from mjx_biped.problem.protocol import Resim
 from mjx_biped.sim.controllers import Controller
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.model import BipedConfig
+from mjx_biped.sim.perturb import Starts
 
 
 @dataclasses.dataclass(frozen=True)
@@ -25,6 +26,12 @@ class RunSpec:
     encoder: str  # genome encoder name
     encoder_options: dict
     gene_names: tuple[str, ...]
+    starts: Starts | None = None  # (K, 7) starts every scenario runs from (None: the episode's own start)
+
+    @property
+    def episodes(self) -> int:
+        """E * K: the episodes each genome is scored over."""
+        return int(self.scenarios.force.shape[0]) * (1 if self.starts is None else self.starts.count)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Experiment files: a TOML schema, its validation, and its resolution into the run's objects.
 
-Tables: [run] [model] [episode] [disturbance] [genome] [fitness] [ga] [log]. Everything is
+Tables: [run] [model] [episode] [disturbance] [starts] [genome] [fitness] [ga] [log]. Everything is
 checked before anything runs: an unknown table or key (the valid ones are listed), a wrong
 type or an out-of-range value raises `ConfigError` naming the dotted key. `--set a.b=v`
 overrides (v parsed as a TOML value, else taken as a string) apply before validation.
@@ -40,12 +40,14 @@ from mjx_biped.problem.champion import RunSpec
 from mjx_biped.problem.evaluate import AGGREGATES, Objective
 from mjx_biped.problem.protocol import LogOptions, RunSettings
 from mjx_biped.problem.toml_text import to_toml
-from mjx_biped.sim import controllers, disturbance
+from mjx_biped.sim import controllers, disturbance, model, perturb
 from mjx_biped.sim.episode import EpisodeConfig
 from mjx_biped.sim.lqr_design import analytic_lqr
 from mjx_biped.sim.model import BipedConfig
+from mjx_biped.sim.settle import settled_qpos
 
 INITS = ("random", "manual_pd", "analytic_lqr", "file")
+START_DRAWS = ("run", "generation")  # fixed for the whole run, or fresh each generation
 PUSH_KEYS = {"force": None, "start": 1.0, "length": disturbance.SEED_LENGTH}
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
@@ -80,6 +82,16 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "model": _from_dataclass(BipedConfig),
     "episode": _from_dataclass(EpisodeConfig, leave_out=("record_every",)),  # trajectories: log.record_every
     "disturbance": {"scenarios": Key([[]])},
+    # count = K perturbed starts every scenario is scored from (0: the episode's one start), drawn
+    # within the half-widths (sim.perturb.StartNoise) from the run seed
+    "starts": {
+        "count": Key(0, _at_least(0)),
+        "draws": Key("run", _one_of(START_DRAWS)),
+        **{
+            k: Key(v, lambda v: None if 0 <= v < math.inf else "must be a finite half-width >= 0")
+            for k, v in dataclasses.asdict(perturb.StartNoise()).items()
+        },
+    },  # fmt: skip
     "genome": {
         "encoder": Key("pd"),  # the encoder's own options are further keys of [genome]
         "init": Key("random", _one_of(INITS)),
@@ -210,6 +222,9 @@ class Experiment:
     biped: BipedConfig
     objective: Objective
     scenarios: disturbance.Push  # (E, P)
+    starts: perturb.Starts | None  # (K, 7) the fixed training starts (None: the episode's own)
+    start_draws: str  # "run": those K starts throughout; "generation": K fresh ones each generation
+    start_noise: perturb.StartNoise
     encoder: Any  # genomes.Encoder
     encoder_options: dict
     init: str
@@ -246,6 +261,7 @@ class Experiment:
             encoder=self.encoder.name,
             encoder_options=self.encoder_options,
             gene_names=tuple(self.encoder.gene_names),
+            starts=self.starts,
         )
 
     def initial_population(self, key: jax.Array) -> jnp.ndarray:
@@ -267,6 +283,13 @@ class Experiment:
             return np.asarray(self.encoder.encode(ctrl), np.float32)
         except BipedError as e:
             raise ConfigError(f"genome.init: {self.init} is not in the {self.encoder.name!r} space: {e}") from None
+
+
+def _start_qpos(biped: BipedConfig, episode: EpisodeConfig) -> np.ndarray:
+    """The unperturbed start the draws move: the settled pose (float64) or the exact straight one."""
+    if episode.start == "settled":
+        return np.asarray(settled_qpos(model.native_model(biped)), np.float64)
+    return np.zeros(7)
 
 
 @functools.lru_cache(maxsize=8)
@@ -350,6 +373,12 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
     biped = BipedConfig(**cfg["model"])
     episode = EpisodeConfig(**cfg["episode"])
     scenarios, cfg["disturbance"]["scenarios"] = _scenarios(cfg["disturbance"]["scenarios"])
+    st = cfg["starts"]
+    noise = perturb.StartNoise(**{k: st[k] for k in ("angles", "pitch", "height", "rates")})
+    starts = None
+    if st["count"]:
+        base = _start_qpos(biped, episode)
+        starts = perturb.training_starts(base, noise, st["count"], run["seed"], st["draws"])
     encoder, options = _encoder_options(g["encoder"], options)
     g.update(options)
     for k, v in f["weights"].items():
@@ -374,6 +403,9 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
         biped=biped,
         objective=Objective(episode, fit, f["aggregate"]),
         scenarios=scenarios,
+        starts=starts,
+        start_draws=st["draws"],
+        start_noise=noise,
         encoder=encoder,
         encoder_options=options,
         init=g["init"],

@@ -61,6 +61,9 @@ class Problem(abc.ABC):
     name: str = ""
     steps_per_genome: int = 1  # simulated steps per evaluated genome (steps/s in the history)
     timestep: float | None = None  # s per simulated step: a problem with episodes to log (MCAP) has one
+    # True: `evaluate(context, genomes, key)` draws from a key of each generation (the runner passes
+    # one, and evaluates the elites again on the same draws)
+    draws_per_generation: bool = False
 
     @property
     @abc.abstractmethod
@@ -99,7 +102,8 @@ class Problem(abc.ABC):
     def evaluation_shapes(self, context: Any) -> tuple[dict, Any]:
         """(terms, aux) of one genome as `jax.ShapeDtypeStruct`s (by default traced abstractly)."""
         batch = jax.ShapeDtypeStruct((1, self.size), jnp.float32)
-        _, terms, aux = jax.eval_shape(self.evaluate, context, batch)
+        key = (jax.random.PRNGKey(0),) if self.draws_per_generation else ()
+        _, terms, aux = jax.eval_shape(self.evaluate, context, batch, *key)
         return jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype), (terms, aux))
 
     @abc.abstractmethod

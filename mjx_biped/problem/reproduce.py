@@ -76,15 +76,21 @@ class Reproduction:
 
 
 def check_chunk(
-    ga_fitness: np.ndarray, champions: np.ndarray, resims: Sequence[Any], hof: HallOfFame
+    ga_fitness: np.ndarray, champions: np.ndarray, resims: Sequence[Any], hof: HallOfFame, comparable: bool = True
 ) -> tuple[Reproduction, HallOfFame]:
     """Check k generations' champions (k, G) against their re-simulations (`.fitness`, `.terms`)
-    in order, admitting each to the hall of fame (`admit`); returns the checks and the hall of fame."""
+    in order, admitting each to the hall of fame (`admit`); returns the checks and the hall of fame.
+
+    `comparable = False`: the GA scored on draws of its own generation (fresh perturbed starts) and the
+    re-simulation on the run's fixed evaluation starts, so the two measure different things: each
+    champion counts as reproducing and enters the hall of fame by its re-simulated fitness (one
+    yardstick for every generation)."""
     fit, ok, best = [], [], []
     for ga, genome, r in zip(np.asarray(ga_fitness), np.asarray(champions), resims, strict=True):
         fit.append(r.fitness)
+        ga = float(ga) if comparable else r.fitness
         ok.append(reproduces(ga, r.fitness))
-        hof = admit(hof, genome, float(ga), r.fitness)
+        hof = admit(hof, genome, ga, r.fitness)
         best.append(float(hof.fitness[0]))
     names = list(resims[0].terms) if resims else []
     terms = {k: np.array([r.terms[k] for r in resims], np.float64) for k in names}

@@ -66,7 +66,9 @@ class Resimulator:
             return self._last[1]
         with jax.default_device(self.device):
             c = controller_from_dict(d)
-            out = evaluate.champion_episodes(self.biped, c, self.spec.scenarios, self.spec.objective, self.record_every)
+            out = evaluate.champion_episodes(
+                self.biped, c, self.spec.scenarios, self.spec.objective, self.record_every, self.spec.starts
+            )
             fit, terms, metrics, traj = jax.device_get(out)
         to_np = lambda t: jax.tree_util.tree_map(np.asarray, t)  # noqa: E731
         r = Resim(float(fit), {k: float(v) for k, v in terms.items()}, to_np(metrics), to_np(traj), self.program)

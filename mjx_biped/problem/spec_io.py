@@ -28,6 +28,7 @@ from mjx_biped.sim.controllers import Controller
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode import EpisodeConfig
 from mjx_biped.sim.model import BipedConfig
+from mjx_biped.sim.perturb import Starts
 
 SPEC_FORMAT = "mjx-biped/run-spec/1"
 _NON_FINITE = {"inf": math.inf, "-inf": -math.inf, "nan": math.nan}
@@ -106,7 +107,12 @@ def spec_to_dict(spec: RunSpec) -> dict:
         "encoder": spec.encoder,
         "encoder_options": dict(spec.encoder_options),
         "gene_names": list(spec.gene_names),
+        **({} if spec.starts is None else {"starts": starts_to_dict(spec.starts)}),
     }
+
+
+def starts_to_dict(s: Starts) -> dict:
+    return {"draws": s.draws, **{k: np.asarray(getattr(s, k), np.float32) for k in ("qpos", "qvel")}}
 
 
 # ---- decoding: every reader names the field it rejects ----
@@ -266,9 +272,26 @@ def objective_from_dict(value: Any, path: str = "objective") -> Objective:
         raise ConfigError(f"{path}: {e}") from None
 
 
+def starts_from_dict(value: Any, path: str = "starts") -> Starts:
+    d = obj(value, path, ("draws", "qpos", "qvel"))
+    draws = string(d["draws"], f"{path}.draws")
+    if draws not in ("run", "generation"):
+        raise _err(f"{path}.draws", "expected 'run' or 'generation'", draws)
+    q = array(d["qpos"], f"{path}.qpos", 2)
+    if q.shape[0] < 1 or q.shape[1] != 7:
+        raise ConfigError(f"{path}.qpos: expected shape (K, 7) with K >= 1, got {q.shape}")
+    v = array(d["qvel"], f"{path}.qvel", 2)
+    _shape(v, f"{path}.qvel", q.shape)
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        raise ConfigError(f"{path}: every start must be finite")
+    return Starts(np.asarray(q, np.float32), np.asarray(v, np.float32), draws)
+
+
 def spec_from_dict(value: Any, path: str = "spec") -> RunSpec:
     keys = ("format", "name", "seed", "biped", "objective", "scenarios", "encoder", "encoder_options", "gene_names")
-    d = obj(value, path, keys)
+    d = obj(value, path)
+    starts = d.get("starts")  # a spec written before perturbed starts has none
+    d = obj({k: v for k, v in d.items() if k != "starts"}, path, keys)
     if d["format"] != SPEC_FORMAT:
         raise _err(f"{path}.format", f"expected {SPEC_FORMAT!r}", d["format"])
     genes = d["gene_names"]
@@ -283,6 +306,7 @@ def spec_from_dict(value: Any, path: str = "spec") -> RunSpec:
         encoder=string(d["encoder"], f"{path}.encoder"),
         encoder_options=obj(d["encoder_options"], f"{path}.encoder_options"),
         gene_names=tuple(string(g, f"{path}.gene_names[{i}]") for i, g in enumerate(genes)),
+        starts=None if starts is None else starts_from_dict(starts, f"{path}.starts"),
     )
 
 

@@ -30,6 +30,7 @@ from mjx_biped.problem.history import GenerationRecord
 from mjx_biped.problem.protocol import Problem, RunSettings
 from mjx_biped.struct import pytree
 
+EVAL_STREAM = 0x45564C  # fold_in data of the evaluation's key ("EVL")
 ChunkFn = Callable[[Any, Params, Any], tuple[Any, GenerationRecord]]
 
 
@@ -85,11 +86,15 @@ class Generations:
         """One generation: ask, evaluate, tell; the elites' evaluations kept. Pure; vmappable."""
         key, k_ask, k_tell = jax.random.split(rs.key, 3)
         children, ga = self.ga.ask(k_ask, rs.ga, params)
-        if self.constrain is not None:
-            children = self.constrain(children)
-        fitness, terms, aux = self.problem.evaluate(context, children)
+        if getattr(self.problem, "draws_per_generation", False):
+            children, ga, elites, fitness, terms, aux = self._with_elites(rs, ga, children, context)
+        else:
+            if self.constrain is not None:
+                children = self.constrain(children)
+            fitness, terms, aux = self.problem.evaluate(context, children)
+            elites = rs.elites
         ga, stats = self.ga.tell(k_tell, children, fitness, ga, params)
-        pool = Evaluations(_concat(rs.elites.terms, terms), None if aux is None else _concat(rs.elites.aux, aux))
+        pool = Evaluations(_concat(elites.terms, terms), None if aux is None else _concat(elites.aux, aux))
         term_stats = {k: finite_mean_std(v) for k, v in pool.terms.items()}
         record = GenerationRecord(
             ga=stats,
@@ -99,6 +104,21 @@ class Generations:
             aux=None if aux is None else _take(pool.aux, stats.champion_index),
         )
         return RunState(ga, key, _take(pool, stats.elite_index)), record
+
+    def _with_elites(self, rs: RunState, ga: GAState, children: jnp.ndarray, context: Any) -> tuple:
+        """A problem that draws its evaluation from a key each generation (fresh perturbed starts) has
+        the elites evaluated again with the children, on the same draws, in one batch: an elite's old
+        score came from other draws, and a lucky one would otherwise stay on top."""
+        k_eval = jax.random.fold_in(rs.key, EVAL_STREAM)  # its own stream: ask's and tell's keys unchanged
+        e = ga.elites.genomes.shape[0]
+        both = jnp.concatenate([ga.elites.genomes, children])
+        if self.constrain is not None:
+            both = self.constrain(both)
+        fit, terms, aux = self.problem.evaluate(context, both, k_eval)
+        head = lambda t: jax.tree_util.tree_map(lambda a: a[:e], t)  # noqa: E731
+        tail = lambda t: jax.tree_util.tree_map(lambda a: a[e:], t)  # noqa: E731
+        ga = ga.replace(elites=ga.elites.replace(fitness=fit[:e]))
+        return children, ga, Evaluations(head(terms), head(aux)), fit[e:], tail(terms), tail(aux)
 
     def _run(self, rs: RunState, params: Params, context: Any, k: int) -> tuple[RunState, GenerationRecord]:
         return jax.lax.scan(lambda s, _: self.step(s, params, context), rs, None, length=k)
@@ -130,8 +150,9 @@ class _ShapesOnly:
 
     def __init__(self, problem: Problem):
         self.problem = problem
+        self.draws_per_generation = getattr(problem, "draws_per_generation", False)
 
-    def evaluate(self, context: Any, genomes: jnp.ndarray) -> tuple[jnp.ndarray, dict, Any]:
+    def evaluate(self, context: Any, genomes: jnp.ndarray, key: Any = None) -> tuple[jnp.ndarray, dict, Any]:
         terms, aux = self.problem.evaluation_shapes(context)
         m = genomes.shape[0]
         zeros = lambda s: jnp.zeros((m, *s.shape), s.dtype)  # noqa: E731

@@ -146,7 +146,8 @@ class MemberRun:
         settings = self.settings
         decoded, resims, resim_s = resimulated or self.resimulate(record)()
         self.timing["resim_s"] += resim_s
-        rep, hof = check_chunk(record.ga.best, record.ga.champion, resims, self.state.ga.hall_of_fame)
+        rep, hof = check_chunk(record.ga.best, record.ga.champion, resims, self.state.ga.hall_of_fame,
+                               comparable=not self.problem.draws_per_generation)  # fmt: skip
         state = state.replace(ga=state.ga.replace(hall_of_fame=hof))  # the hall of fame is the host's
         self.state, self.done = state, self.done + n
         self.timing["run_s"] += dt

@@ -9,10 +9,14 @@ higher than the equilibrium begins with a drop, a lower one pressed into the flo
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
 from mjx_biped.errors import ConfigError
+from mjx_biped.struct import pytree, static_field
 
 JOINTS = (3, 4, 5, 6)  # qpos: hip_l, knee_l, hip_r, knee_r
 
@@ -32,8 +36,27 @@ class StartNoise:
             if not (0.0 <= v < float("inf")):
                 raise ConfigError(f"perturbation.{f.name}: must be a finite half-width >= 0, got {v!r}")
 
+    def widths(self) -> np.ndarray:
+        """(4,) float32: angles, pitch, height, rates (what a traced draw reads)."""
+        return np.array([self.angles, self.pitch, self.height, self.rates], np.float32)
 
-def draw(base_qpos: np.ndarray, noise: StartNoise, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+
+@pytree
+class Starts:
+    """K start states an episode batch runs from (each genome from every one): (K, 7) each. `draws`: how
+    a run that trained on them drew them ("run": these, throughout; "generation": fresh ones each
+    generation, these being the run's evaluation starts its champions are re-simulated on)."""
+
+    qpos: jnp.ndarray
+    qvel: jnp.ndarray
+    draws: str = static_field(default="run")
+
+    @property
+    def count(self) -> int:
+        return int(self.qpos.shape[-2])
+
+
+def draw(base_qpos: np.ndarray, noise: StartNoise, n: int, seed: int | Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
     """(qpos (n, 7), qvel (n, 7)) float64: n starts around `base_qpos` (the exact or settled start),
     from numpy's PCG64 seeded by `seed` (the same draws on any machine)."""
     if n < 1:
@@ -46,3 +69,27 @@ def draw(base_qpos: np.ndarray, noise: StartNoise, n: int, seed: int) -> tuple[n
     qpos[:, 1] += noise.height * u(n)
     qvel = noise.rates * u(n, qpos.shape[1])
     return qpos, qvel
+
+
+def training_starts(base_qpos: np.ndarray, noise: StartNoise, n: int, run_seed: int, draws: str = "run") -> Starts:
+    """A run's fixed training (or evaluation) starts, float32, from its seed on a stream of their own:
+    never the robustness report's draws (`draw(..., seed)` with an int seed)."""
+    q, v = draw(base_qpos, noise, n, (int(run_seed), TRAINING_STREAM))
+    return Starts(jnp.asarray(q, jnp.float32), jnp.asarray(v, jnp.float32), draws)
+
+
+TRAINING_STREAM = 21  # the second word of the training draws' PCG64 seed
+
+
+def traced_starts(key: jax.Array, base_qpos: jnp.ndarray, widths: jnp.ndarray, n: int) -> Starts:
+    """n starts drawn inside a jit from `key` (threefry: the same bits on any backend), the same rule
+    as `draw`: widths = `StartNoise.widths()`."""
+    k1, k2, k3 = jax.random.split(key, 3)
+    u = lambda k, shape: jax.random.uniform(k, shape, jnp.float32, -1.0, 1.0)  # noqa: E731
+    nq = base_qpos.shape[-1]
+    qpos = jnp.broadcast_to(base_qpos.astype(jnp.float32), (n, nq))
+    qpos = qpos.at[:, list(JOINTS)].add(widths[0] * u(k1, (n, len(JOINTS))))
+    pitch_height = u(k2, (n, 2))
+    qpos = qpos.at[:, 2].add(widths[1] * pitch_height[:, 0]).at[:, 1].add(widths[2] * pitch_height[:, 1])
+    qvel = widths[3] * u(k3, (n, nq))
+    return Starts(qpos, qvel)

@@ -108,7 +108,7 @@ def _mjx(log: RunLog, spec, biped, ctrl, g: int, logged_traj) -> tuple:
     why = setting_differences(log, device)
     exact = device.platform == platform and device.device_kind == s["device"] and not why
     with jax.default_device(device):
-        out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, s["record_every"])
+        out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, s["record_every"], spec.starts)
         fit, terms, m, traj = jax.device_get(out)
         gait = gait_dict(m, spec.objective.episode.duration)
     trajs = [{k: np.asarray(getattr(traj, k))[e] for k in TRAJECTORY_FIELDS} for e in range(len(logged_traj))]
@@ -209,8 +209,10 @@ def _native(log: RunLog, spec, nm, ctrl, g: int, logged_traj) -> tuple:
     k = s["record_every"]
     # every step from t = 0 (the log's frames are every k-th of them)
     cfg = dataclasses.replace(spec.objective.episode, record_every=1)
-    ctrls, pushes = broadcast(ctrl, spec.scenarios)
-    r = native.rollout(nm, spec.biped, ctrls, pushes, cfg, nthread=1)
+    pushes, q = evaluate.with_starts(spec.scenarios, spec.starts)
+    ctrls, pushes = broadcast(ctrl, pushes)
+    q = (None, None) if q is None else tuple(np.asarray(a, np.float64) for a in q)
+    r = native.rollout(nm, spec.biped, ctrls, pushes, cfg, 1, *q)
     if r.qpos is None or r.qpos[:, ::k].shape[1] != logged_traj[0]["qpos"].shape[0]:
         raise LogError(f"{log.path}: native replay recorded a different number of frames than the log")
     trajs = []
@@ -230,7 +232,8 @@ def _parting(log: RunLog, spec, nm, ctrl, r) -> Check:
     scenario, from t = 0: a report, not a pass/fail (the window checks above judge the agreement)."""
     biped = model.load(spec.biped, xml=log.mjcf)
     with jax.default_device(jax.devices("cpu")[0]):
-        _, _, m, traj = jax.device_get(evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, 1))
+        out = evaluate.champion_episodes(biped, ctrl, spec.scenarios, spec.objective, 1, spec.starts)
+        _, _, m, traj = jax.device_get(out)
     dt = float(spec.biped.timestep)
     parts = []
     for e in range(r.qpos.shape[0]):
@@ -254,6 +257,10 @@ def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing:
     what = "replayed" if replayed is not None else "logged re-simulation"
     detail = (f"generation {g}: GA score {ga!r}, {what} {resim!r} (tolerance {tolerance(ga):.3g}: "
               f"max({REL_TOL:g} |GA|, {ABS_TOL:g}))")  # fmt: skip
+    starts = log.spec().starts
+    if starts is not None and starts.draws == "generation":
+        return Check("GA score", True, f"generation {g}: GA score {ga!r} on that generation's fresh starts, "
+                     f"{what} {resim!r} on the run's evaluation starts: not comparable")  # fmt: skip
     if ok != flagged_ok:
         return Check("GA score", False, f"{detail}: {'reproduces' if ok else 'does not reproduce'}, but the log "
                      f"says it {'does' if flagged_ok else 'does not'}")  # fmt: skip
@@ -278,9 +285,9 @@ def replay(
     spec, biped, nm = rebuild(log)
     ctrl = champion_controller(log, g)
     logged_traj = log.trajectories(g)
-    if len(logged_traj) != int(spec.scenarios.force.shape[0]):
-        raise LogError(f"{log.path}: generation {g} logs {len(logged_traj)} scenarios, the spec has "
-                       f"{int(spec.scenarios.force.shape[0])}")  # fmt: skip
+    if len(logged_traj) != spec.episodes:
+        raise LogError(f"{log.path}: generation {g} logs {len(logged_traj)} episodes, the spec has "
+                       f"{spec.episodes} (scenarios x starts)")  # fmt: skip
     run = _mjx if backend == "mjx" else _native
     exact, why, fit, terms, scen, trajs, checks = run(
         log, spec, biped if backend == "mjx" else nm, ctrl, g, logged_traj
