@@ -22,3 +22,5 @@ trap 'rm -rf "$tmp"' EXIT
   info=$(ls -d mujoco-*.dist-info) && grep -v -e '^mujoco/experimental/' -e '_render_filament' "$info/RECORD" > R &&
   mv R "$info/RECORD" && zip -q -r -9 "$DST/$(basename "${wheels[0]}")" mujoco "$info" )
 du -sh "$DST"
+# their sizes, for tests/test_size_budget.py where .whl_slim is absent (CI)
+python3 -c 'import json, pathlib, sys; f = {p.name: p.stat().st_size for p in sorted(pathlib.Path(sys.argv[1]).glob("*.whl"))}; pathlib.Path("experiments/wheels_slim.json").write_text(json.dumps({"what": "the sizes of .whl_slim (experiments/slim_wheels.sh writes it): what the device machine receives beside the tracked tree (tests/test_size_budget.py)", "files": f, "total": sum(f.values())}, indent=1) + "\n")' "$DST"

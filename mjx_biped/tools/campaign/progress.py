@@ -83,6 +83,9 @@ def estimate(prior: float, rec: dict) -> float:
 
 def report(plan: Plan, work: Path, figures: dict, code: str, pieces: list[dict]) -> dict:
     sweeps = {s.name: sweep_status(work, s) for s in plan.sweeps}
+    for s in plan.sweeps:  # one whose state alone exceeds the budget never starts: say so
+        if sweeps[s.name]["status"] == "not started" and s.state_mib > plan.state_budget_mib:
+            sweeps[s.name]["status"] = f"waiting for room (state ~{s.state_mib} MiB > budget {plan.state_budget_mib})"
     figs = figure_status(plan, figures, code)
     left_figs = [n for n, f in figs.items() if f["status"] != "measured"]
     left_sweeps = [n for n, s in sweeps.items() if s["status"] != "complete"]
