@@ -163,3 +163,12 @@ def test_packing_respects_the_device_limits(tmp_path):
         (many / f"{i}").write_text("x")
     with pytest.raises(pack.StateError, match="9 files"):
         pack.check_limits(many)
+
+
+def test_a_sweep_that_fails_is_reported_with_its_error_and_the_piece_exits_1(campaign):
+    plan = campaign / "campaign.toml"
+    plan.write_text(plan.read_text().replace('name = "tiny"', 'name = "tiny"\nsets = ["ga.elitism=100"]'))
+    assert _piece(campaign, 40, "out", "--fresh") == 1
+    rep = json.loads((campaign / "out" / "progress.json").read_text())
+    assert rep["sweeps"]["toy"]["status"] == "error" and "ga.elitism" in rep["sweeps"]["toy"]["error"]
+    assert "| toy | error (exited 2: error:" in (campaign / "out" / "progress.md").read_text()

@@ -140,7 +140,9 @@ def _start(p: Piece, s, who: str, record: dict) -> subprocess.Popen:
 def _reap(child: subprocess.Popen, record: dict, rc: int) -> None:
     child.log_file.close()  # type: ignore[attr-defined]
     if rc not in (0, 130, -signal.SIGINT):
-        record["error"] = f"exited {rc}" if rc != -9 else "killed after the grace period"
+        lines = Path(child.log_file.name).read_text(errors="replace").strip().splitlines()  # type: ignore[attr-defined]
+        last = f": {lines[-1][:300]}" if lines and lines[-1].startswith("error") else ""
+        record["error"] = (f"exited {rc}" if rc != -9 else "killed after the grace period") + last
 
 
 def sweeps_stage(p: Piece, who: str) -> None:
