@@ -52,7 +52,7 @@ def scores(name, m, weights=None):
 
 
 def test_registry_has_every_fitness():
-    assert NAMES == ["standing", "standing_torque", "walking", "walking_cost", "walking_speed"]
+    assert NAMES == ["standing", "standing_torque", "walking", "walking_cost", "walking_gait", "walking_speed"]
 
 
 def test_the_episodes_are_what_the_tests_assume(metrics):
@@ -196,3 +196,27 @@ def test_walking_speed_caps_what_a_gait_can_gain(metrics):
     assert terms["time"][m] == 1.0 and terms["time"][z] < 1.0 and base[m] > base[z]
     assert np.all(terms["effort"][ok] <= 0) and np.all(terms["effort"][ok] >= -2.0)
     assert np.all(base[np.asarray(metrics.diverged)] == -np.inf)
+
+
+def test_walking_gait_ranks_a_walk_over_a_hop_and_a_lunge_at_the_same_speed(metrics):
+    """The issue-21 champions' motions, as metrics of one surviving episode: a walk (no flight, cost of
+    transport 0.5), the speed-fitness lunge (airborne 13 %, cost of transport 1.78) and the hop-skip
+    (airborne 30 %) at the same speed and steps. walking_gait ranks the walk first by more than float
+    noise; walking_speed, the fitness they were evolved under, could not tell the hop from the walk."""
+    from fitness.walking_speed import MAX_COT
+    from mjx_biped.sim.gait_metrics import GRAVITY, TOTAL_MASS
+
+    i = ROW["manual"]
+    one = jax.tree_util.tree_map(lambda a: a[i : i + 1], metrics)
+    d = CFG.target_speed * CFG.duration
+    at = lambda cot, flight: one.replace(  # noqa: E731
+        com=one.com0 + jnp.array([d, 0.0]), steps=jnp.full((1,), 2, jnp.int32),
+        work=jnp.full((1,), cot * TOTAL_MASS * GRAVITY * d), flight_time=jnp.full((1,), flight * CFG.duration))  # fmt: skip
+    walk, lunge, hop = at(0.5, 0.0), at(1.78, 0.13), at(0.5, 0.30)
+    g = {k: float(scores("walking_gait", m)[0][0]) for k, m in (("walk", walk), ("lunge", lunge), ("hop", hop))}
+    assert g["walk"] - g["lunge"] > 0.5 and g["walk"] - g["hop"] > 0.5, g
+    _, terms = scores("walking_gait", hop)
+    np.testing.assert_allclose(terms["flight"], -0.30, rtol=1e-5)
+    assert scores("walking_gait", at(5.0, 0.0))[1]["effort"][0] == -MAX_COT
+    speed = {k: float(scores("walking_speed", m)[0][0]) for k, m in (("walk", walk), ("hop", hop))}
+    assert speed["walk"] == speed["hop"]
