@@ -1,12 +1,17 @@
-"""Videos of a trajectory: MuJoCo's offscreen renderer where OpenGL is available, else a
-matplotlib stick figure; written as GIF (Pillow) or MP4 (ffmpeg).
+"""Videos of a trajectory: MuJoCo's offscreen renderer where OpenGL is available
+(`render_mujoco`: a tracking camera over a checker floor with metre lines), else a matplotlib
+stick figure (`render_stick`: floor ticks, legs told apart); written as GIF (Pillow) or MP4
+(ffmpeg). Every frame carries a caption (the title, the time and the torso's distance along x),
+and the scenario's pushes are drawn as a red arrow while they act (at least PUSH_SHOWN s, so a
+1 ms push shows at any frame rate: `pushes.PUSH_SHOWN`).
 
 MuJoCo picks its OpenGL backend when it is imported, from MUJOCO_GL: run with
 MUJOCO_GL=egl (or osmesa, with libOSMesa installed) on a machine without a display. Without
 one, or if the renderer fails to start, `video` draws the stick figure and says so in its
-return value (`mjx_biped.gl` keeps a MUJOCO_GL that cannot work from breaking the import).
-An episode that fell is labelled "fell at 4.71 s" from its fall on, and the video ends
-FALL_MARGIN after the fall: the frozen body after it is no part of the motion.
+return value (`mjx_biped.gl` keeps a MUJOCO_GL that cannot work from breaking the import);
+`check_renderer("mujoco")` says so before any simulation. An episode that fell is labelled
+"fell at 4.71 s" from its fall on, and the video ends FALL_MARGIN after the fall: the frozen
+body after it is no part of the motion.
 """
 
 from __future__ import annotations
@@ -15,23 +20,45 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from mjx_biped import gl
 from mjx_biped.errors import ConfigError
-from mjx_biped.log.poses import link_poses
+from mjx_biped.tools import render_mujoco, render_stick
+from mjx_biped.tools.pushes import Push, pushes_of
+from mjx_biped.tools.render_mujoco import RenderUnavailable
+
+__all__ = ["Push", "RenderUnavailable", "check_output", "check_renderer", "pushes_of", "video"]
 
 FORMATS = (".gif", ".mp4")
 RENDERERS = ("auto", "mujoco", "stick")
 FALL_MARGIN = 0.5  # s of video kept after a fall
 FALL_COLOUR = (220, 0, 0)  # the fall label's banner
+GIF_COLOURS = 48  # one palette for the whole GIF (from its first frames): unchanged pixels stay unchanged
 
 
-class RenderUnavailable(RuntimeError):
-    """MuJoCo's renderer cannot run here (no OpenGL backend)."""
+def push_marks(pushes: Sequence[Push], time: np.ndarray) -> list[tuple[float, str] | None]:
+    """Per frame: (force, "push 20 N s") of the push acting then (the latest to start), or None."""
+    out: list[tuple[float, str] | None] = []
+    for t in np.asarray(time, np.float64):
+        acting = [p for p in pushes if p.shown(float(t))]  # for its length, at least PUSH_SHOWN s
+        out.append((acting[-1].force, f"push {abs(acting[-1].impulse):.3g} N s") if acting else None)
+    return out
+
+
+def check_renderer(renderer: str) -> None:
+    """Fail now, in one line, if `renderer` cannot draw here (`--renderer mujoco` without a working
+    OpenGL backend), before a command spends minutes simulating; auto and stick always can."""
+    if renderer not in RENDERERS:
+        raise ConfigError(f"--renderer: {renderer!r}; valid: {', '.join(RENDERERS)}")
+    if renderer == "mujoco":
+        try:
+            render_mujoco.probe()
+        except RenderUnavailable as e:
+            raise ConfigError(f"--renderer mujoco: {e}") from None
 
 
 def check_output(path: str | os.PathLike) -> None:
@@ -53,75 +80,6 @@ def _subsample(time: np.ndarray, fps: int) -> np.ndarray:
     dt = float(np.median(np.diff(time)))
     step = max(1, round(1.0 / (fps * dt))) if dt > 0 else 1
     return np.arange(0, len(time), step)
-
-
-def mujoco_frames(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int) -> list[np.ndarray]:
-    """RGB frames from MuJoCo's renderer through the model's `side` camera (if it has one)."""
-    if gl.PROBLEM is not None:  # found before mujoco's import, which then ran with rendering disabled
-        raise RenderUnavailable(gl.PROBLEM)
-    backend = os.environ.get("MUJOCO_GL", "").lower()
-    if backend not in ("egl", "osmesa", "glfw", "glx") and not os.environ.get("DISPLAY"):
-        raise RenderUnavailable(
-            "MUJOCO_GL is not set and there is no display (set MUJOCO_GL=egl; osmesa needs libOSMesa)"
-        )
-    try:
-        renderer = mujoco.Renderer(model, height, width)
-    except Exception as e:  # noqa: BLE001 - any failure to get a GL context means: fall back
-        why = " ".join(str(e).split())[:200]  # one line: some GL errors span several
-        raise RenderUnavailable(f"MuJoCo's renderer did not start ({type(e).__name__}: {why})") from None
-    camera = "side" if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, "side") >= 0 else -1
-    d = mujoco.MjData(model)
-    out = []
-    try:
-        for q in np.asarray(qpos, np.float64):
-            d.qpos[:] = q
-            mujoco.mj_forward(model, d)
-            renderer.update_scene(d, camera=camera)
-            out.append(renderer.render().copy())
-    finally:
-        renderer.close()
-    return out
-
-
-def stick_frames(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, width: int, height: int,
-                 title: str = "") -> list[np.ndarray]:  # fmt: skip
-    """RGB frames of a side-view stick figure (head, hip, knees, ankles) following the hip."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sites = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_SITE, i): i for i in range(model.nsite)}
-    need = ("head", "hip", "knee_l", "ankle_l", "knee_r", "ankle_r")
-    missing = [s for s in need if s not in sites]
-    if missing:
-        raise ConfigError(f"stick figure: the model lacks site(s) {missing}")
-    pos = link_poses(model, qpos).site_pos[:, :, [0, 2]]  # x, z
-    dpi = 100
-    fig, ax = plt.subplots(figsize=(width / dpi, height / dpi), dpi=dpi)
-    fig.subplots_adjust(0.02, 0.02, 0.98, 0.9)
-    ax.set_aspect("equal")
-    ax.set_ylim(-0.05, 1.75)
-    ax.set_xticks([]), ax.set_yticks([])
-    ax.axhline(0.0, color="0.4", lw=2)
-    (torso,) = ax.plot([], [], "-", color="#cc9944", lw=6, solid_capstyle="round")
-    (left,) = ax.plot([], [], "-o", color="#4477cc", lw=3, ms=3)
-    (right,) = ax.plot([], [], "-o", color="#cc4444", lw=3, ms=3)
-    label = ax.set_title(title, fontsize=7)
-    out = []
-    try:
-        for f in range(len(pos)):
-            p = {s: pos[f, sites[s]] for s in need}
-            torso.set_data(*np.array([p["hip"], p["head"]]).T)
-            left.set_data(*np.array([p["hip"], p["knee_l"], p["ankle_l"]]).T)
-            right.set_data(*np.array([p["hip"], p["knee_r"], p["ankle_r"]]).T)
-            ax.set_xlim(p["hip"][0] - 1.0, p["hip"][0] + 1.0)
-            label.set_text(f"{title}  t = {float(time[f]):.2f} s".strip())
-            fig.canvas.draw()
-            out.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
-    finally:
-        plt.close(fig)
-    return out
 
 
 def until_fall(time: np.ndarray, fall: float | None, margin: float = FALL_MARGIN) -> np.ndarray:
@@ -150,6 +108,39 @@ def mark_fall(frames: list[np.ndarray], time: np.ndarray, fall: float) -> list[n
     return out
 
 
+def caption(frames: list[np.ndarray], time: np.ndarray, x: np.ndarray, title: str) -> list[np.ndarray]:
+    """Each frame with `title` and "t = 1.25 s, x = 0.43 m" (the torso's distance) in its top-right
+    corner, white on a dark box (the fall banner takes the top-left)."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    try:
+        font = ImageFont.load_default(size=11)
+    except (TypeError, OSError):  # Pillow without FreeType: the fixed bitmap font
+        font = ImageFont.load_default()
+    out = []
+    for f, t, xf in zip(frames, np.asarray(time, np.float64), np.asarray(x, np.float64), strict=True):
+        im = Image.fromarray(f)
+        draw = ImageDraw.Draw(im)
+        text = "\n".join(line for line in (title, f"t = {t:.2f} s, x = {xf:+.2f} m") if line)
+        left, top, right, bottom = draw.multiline_textbbox((0, 0), text, font=font, align="right")
+        w = im.size[0]
+        x0 = w - (right - left) - 8
+        draw.rectangle([x0 - 3, 0, w, bottom - top + 7], fill=(30, 30, 30))
+        draw.multiline_text((x0 - left, 3 - top), text, fill=(255, 255, 255), font=font, align="right")
+        out.append(np.asarray(im).copy())
+    return out
+
+
+def _palette(frames: list[np.ndarray]):
+    """One GIF_COLOURS palette for every frame, from a sample of them (the last, with any fall
+    banner, among them): a pixel that does not change keeps its index, and the GIF compresses."""
+    from PIL import Image
+
+    pick = np.unique(np.linspace(0, len(frames) - 1, min(len(frames), 16)).round().astype(int))
+    sample = np.concatenate([frames[i] for i in pick], axis=0)
+    return Image.fromarray(sample).quantize(colors=GIF_COLOURS, method=Image.Quantize.MEDIANCUT)
+
+
 def _write(frames: list[np.ndarray], out: Path, fps: int) -> None:
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
     os.close(fd)
@@ -157,7 +148,8 @@ def _write(frames: list[np.ndarray], out: Path, fps: int) -> None:
         if out.suffix.lower() == ".gif":
             from PIL import Image
 
-            images = [Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for f in frames]
+            palette = _palette(frames)
+            images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
             images[0].save(tmp, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0,
                            optimize=True)  # fmt: skip
         else:
@@ -177,10 +169,10 @@ def _write(frames: list[np.ndarray], out: Path, fps: int) -> None:
 
 def video(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, out: str | os.PathLike, fps: int = 20,
           width: int = 320, height: int = 240, title: str = "", renderer: str = "auto",
-          fall: float | None = None) -> str:  # fmt: skip
+          fall: float | None = None, pushes: Sequence[Push] = ()) -> str:  # fmt: skip
     """Write a video of the qpos frames (F, nq) at times (F,); returns which renderer drew it.
     With `fall` (s: the episode's fall time, from its metrics) it is labelled from then on and ends
-    FALL_MARGIN later."""
+    FALL_MARGIN later; `pushes` (`pushes_of`) are drawn while they act."""
     check_output(out)
     if renderer not in RENDERERS:
         raise ConfigError(f"--renderer: {renderer!r}; valid: {', '.join(RENDERERS)}")
@@ -189,19 +181,21 @@ def video(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, out: str | 
     shown = until_fall(time, fall)
     keep = shown[_subsample(np.asarray(time)[shown], fps)]
     qpos, time = np.asarray(qpos)[keep], np.asarray(time)[keep]
+    marks = push_marks(pushes, time)
     used = ""
     frames = None
     if renderer in ("auto", "mujoco"):
         try:
-            frames = mujoco_frames(model, qpos, width, height)
+            frames = render_mujoco.frames(model, qpos, width, height, marks)
             used = f"MuJoCo renderer (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')})"
         except RenderUnavailable as e:
             if renderer == "mujoco":
                 raise ConfigError(f"--renderer mujoco: {e}") from None
             used = f"matplotlib stick figure: {e}"
     if frames is None:
-        frames = stick_frames(model, qpos, time, width, height, title)
+        frames = render_stick.frames(model, qpos, width, height, marks)
         used = used or "matplotlib stick figure"
+    frames = caption(frames, time, qpos[:, 0], title)  # qpos[0]: root_x, the torso's travel
     if fall is not None:
         frames = mark_fall(frames, time, fall)
     _write(frames, Path(out), fps)
