@@ -55,6 +55,7 @@ def _history_only(args: argparse.Namespace, run_dir: Path) -> int:
 def run(args: argparse.Namespace) -> int:
     from mjx_biped.log import LOG_NAME, read_log
     from mjx_biped.tools import plot
+    from mjx_biped.tools.pushes import pushes_of
 
     given = Path(args.log)
     if given.is_dir() and not (given / LOG_NAME).exists() and (given / "history.csv").is_file():
@@ -69,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     _check_targets([fit_png, joints_png], args.overwrite)
     plot.fitness(log, fit_png)
     plot.joints(trajs[args.scenario], joints_png, f"{log.run['name']}: champion of generation {gen.generation}, "
-                                                  f"scenario {args.scenario}")  # fmt: skip
+                                                  f"scenario {args.scenario}",
+                pushes=pushes_of(log.spec().scenarios, args.scenario))  # fmt: skip
     if log.damage:
         print(f"note: {log.path}: " + "; ".join(log.damage))
     print(f"wrote {fit_png}\nwrote {joints_png}")

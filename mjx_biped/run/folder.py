@@ -186,6 +186,7 @@ class RunDir:
         try:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
             from matplotlib.figure import Figure
+            from matplotlib.ticker import MaxNLocator
         except ImportError:
             return "matplotlib is not installed: fitness.png skipped (pip install 'mjx-biped[plot]')"
         c = history.columns
@@ -208,6 +209,7 @@ class RunDir:
                 top.plot(g[bad], finite(c["fitness_resim"][bad]), "x", ms=8, color="red", label="does not reproduce")
         top.plot(g, finite(c["best_ever"]), "--", color="C2", label="best ever (reproducing, alone)")
         top.set(xlabel="generation", ylabel="best fitness")
+        top.xaxis.set_major_locator(MaxNLocator(integer=True))  # whole generations
         for ax in (pop, top):
             ax.grid(alpha=0.3)
             ax.legend(loc="lower right")

@@ -156,6 +156,7 @@ def plot(sweep: Sweep, table: list[dict[str, Any]], histories: list, path: Path)
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
+        from matplotlib.ticker import MaxNLocator
     except ImportError:
         return f"matplotlib is not installed: {path.name} skipped (pip install 'mjx-biped[plot]')"
     fig = Figure(figsize=(9, 5), dpi=110)
@@ -173,6 +174,7 @@ def plot(sweep: Sweep, table: list[dict[str, Any]], histories: list, path: Path)
         ax.text(0.5, 0.5, "no member has results yet", ha="center", va="center", transform=ax.transAxes)
     ax.set(xlabel="generation", ylabel="best ever fitness", title=f"sweep {sweep.name}: best ever per generation")
     ax.grid(alpha=0.3)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # whole generations
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     buf = io.BytesIO()

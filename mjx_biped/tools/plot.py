@@ -8,6 +8,7 @@ import csv
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from mjx_biped.errors import ConfigError
 from mjx_biped.log.reader import RunLog
 from mjx_biped.sim.coords import SEED_NAMES
 from mjx_biped.sim.model import QPOS_NAMES
+from mjx_biped.tools.pushes import Push
 
 # qpos -> seed angles (coords.seed_angles, in numpy)
 _SEED_FROM_QPOS = np.array(
@@ -25,6 +27,8 @@ _SEED_FROM_QPOS = np.array(
 MEAN_KEYS = ("fitness_mean", "mean")  # population mean in ChampionRecord.stats, as evolve names it
 STD_KEYS = ("fitness_std", "std")
 SOFTWARE = "mjx-biped plot"  # the PNG tag (tEXt Software) of the plots this module draws
+LEFT_STYLE, RIGHT_STYLE = ("-", "#3366cc", 2.2), ("--", "#cc3333", 1.3)  # as the videos' legs
+PUSH_COLOUR = "#e01010"
 HISTORY_COLUMNS = {"generation": "generation", "best": "fitness_best", "best_ever": "best_ever",
                    "resim": "fitness_resim", "mean": "fitness_mean", "std": "fitness_std"}  # fmt: skip
 
@@ -117,31 +121,45 @@ def fitness(log: RunLog, out: str | os.PathLike) -> None:
     fitness_plot(s, out, f"{log.run['name']}: fitness per generation")
 
 
+def whole_generations(ax) -> None:
+    """Generation ticks at whole numbers only (a run of 4 generations gets no 0.5)."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
 def fitness_plot(s: dict[str, np.ndarray], out: str | os.PathLike, title: str) -> None:
-    """Draw series as `fitness_series` returns them (generation 0-based, as everywhere)."""
+    """Draw series as `fitness_series` returns them (generation 0-based, as everywhere): the
+    population (mean +- std, the best) above, the best alone on its own scale below (its gains are
+    often small next to the population's spread)."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, (pop, top) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True, height_ratios=(1, 1.4))
     g = s["generation"]
-    ax.plot(g, s["best"], "-", color="C0", label="champion (GA)")
-    ax.plot(g, s["best_ever"], "--", color="C2", label="best ever")
-    if np.any(np.isfinite(s["resim"])):
-        ax.plot(g, s["resim"], ".", color="C3", ms=3, label="champion re-simulated")
     if np.any(np.isfinite(s["mean"])):
-        ax.plot(g, s["mean"], "-", color="C1", label="population mean")
+        pop.plot(g, s["mean"], "-", color="C1", label="population mean")
         if np.any(np.isfinite(s["std"])):
-            ax.fill_between(g, s["mean"] - s["std"], s["mean"] + s["std"], color="C1", alpha=0.2, lw=0)
-    ax.set_xlabel("generation")
-    ax.set_ylabel("fitness")
-    ax.set_title(title, fontsize=9)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+            pop.fill_between(g, s["mean"] - s["std"], s["mean"] + s["std"], color="C1", alpha=0.2, lw=0,
+                             label="mean +- std")  # fmt: skip
+    pop.plot(g, s["best"], "-", color="C0", label="champion (GA)")
+    pop.set(ylabel="fitness", title=title)
+    top.plot(g, s["best"], "o-", ms=3, color="C0", label="champion (GA)")
+    if np.any(np.isfinite(s["resim"])):
+        top.plot(g, s["resim"], "x", color="C3", ms=5, label="champion re-simulated")
+    top.plot(g, s["best_ever"], "--", color="C2", label="best ever")
+    top.set(xlabel="generation", ylabel="best fitness (own scale)")
+    pop.title.set_fontsize(9)
+    for ax in (pop, top):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    whole_generations(top)
     fig.tight_layout()
     _save(fig, out)
     plt.close(fig)
 
 
-def joints(traj: dict[str, np.ndarray], out: str | os.PathLike, title: str = "") -> None:
-    """Seed joint angles (deg) and torques (N m) against time, one panel per joint type."""
+def joints(traj: dict[str, np.ndarray], out: str | os.PathLike, title: str = "", pushes: Sequence[Push] = ()) -> None:
+    """Seed joint angles (deg) and torques (N m) against time, one panel per joint type: left solid
+    blue under right dashed red (both show where they overlap), each push a red line at its start."""
     t = np.asarray(traj["time"], np.float64)
     q = np.asarray(traj["qpos"], np.float64)
     angles = np.asarray(traj["state"], np.float64)[:, :6] if "state" in traj else q @ _SEED_FROM_QPOS.T
@@ -149,16 +167,22 @@ def joints(traj: dict[str, np.ndarray], out: str | os.PathLike, title: str = "")
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(9, 4.8), sharex=True)
     for j, joint in enumerate(("ankle", "knee", "hip")):
-        for k, style in ((j, "-"), (j + 3, "--")):
-            axes[0, j].plot(t, np.degrees(angles[:, k]), style, label=SEED_NAMES[k])
-            axes[1, j].plot(t, torque[:, k], style, label=SEED_NAMES[k])
+        for k, (style, colour, lw) in ((j, LEFT_STYLE), (j + 3, RIGHT_STYLE)):
+            axes[0, j].plot(t, np.degrees(angles[:, k]), style, color=colour, lw=lw, label=SEED_NAMES[k])
+            axes[1, j].plot(t, torque[:, k], style, color=colour, lw=lw, label=SEED_NAMES[k])
         axes[0, j].set_title(joint, fontsize=9)
         axes[1, j].set_xlabel("time (s)")
-        axes[0, j].legend(fontsize=7)
-    axes[0, 0].set_ylabel("angle (deg)")
-    axes[1, 0].set_ylabel("torque (N m)")
+    shown = [p for p in pushes if t[0] <= p.start <= t[-1]]
     for ax in axes.flat:
         ax.grid(alpha=0.3)
+        for i, p in enumerate(shown):
+            ax.axvline(p.start, color=PUSH_COLOUR, lw=0.9, alpha=0.7,
+                       label=f"push {abs(p.impulse):.3g} N s" if i == 0 and len(shown) == 1 else
+                       (f"{len(shown)} pushes" if i == 0 else None))  # fmt: skip
+    for ax in axes[0]:
+        ax.legend(fontsize=7)
+    axes[0, 0].set_ylabel("angle (deg)")
+    axes[1, 0].set_ylabel("torque (N m)")
     fig.suptitle(f"{title}\ntorso pitch max {np.degrees(np.abs(q[:, QPOS_NAMES.index('root_pitch')]).max()):.2f} deg",
                  fontsize=8)  # fmt: skip
     fig.tight_layout()
