@@ -34,7 +34,35 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
         default="auto",
         help="auto: MuJoCo's renderer if OpenGL is available (MUJOCO_GL=egl), else a stick figure",
     )
+    p.add_argument(
+        "--layout", metavar="OUT.json", default=None,
+        help="write the Foxglove layout that shows this log (3D scene following the torso, fitness, joints, "
+        "terms), check it against the log, say how to open it, and exit without replaying",
+    )  # fmt: skip
     return p
+
+
+def write_layout(log_path: str, out: str) -> int:
+    """`--layout`: the shipped Foxglove layout written to `out`, checked against the log first."""
+    from pathlib import Path
+
+    from mjx_biped.log import read_log, viewer_layout
+
+    target = Path(out)
+    if target.suffix.lower() != ".json":
+        raise ConfigError(f"--layout: expected a .json path, got {out!r}")
+    if not target.parent.is_dir():
+        raise ConfigError(f"--layout: directory {str(target.parent)!r} does not exist")
+    log = read_log(log_path)
+    bad = viewer_layout.problems(viewer_layout.load(), log)
+    target.write_text(viewer_layout.text())
+    print(f"wrote {target} (Foxglove layout)")
+    for b in bad:
+        print(f"note: this log lacks what the layout shows: {b}")
+    print(f"open it: Foxglove (app.foxglove.dev or the desktop app) > Open local file > {log.path}, then "
+          f"Layouts > Import from file > {target}; the log plays every generation's champion in turn "
+          "(docs/foxglove.md)")  # fmt: skip
+    return 0
 
 
 def _fall(scenario: dict) -> float | None:
@@ -46,8 +74,11 @@ def run(args: argparse.Namespace) -> int:
     from mjx_biped.log import read_log
     from mjx_biped.tools import plot, render, replay
 
+    if args.layout is not None:
+        return write_layout(args.log, args.layout)
     if args.render is not None:
         render.check_output(args.render)  # fail before simulating: bad suffix, no ffmpeg for .mp4
+        render.check_renderer(args.renderer)  # and --renderer mujoco without OpenGL
     if args.plot is not None and not args.plot.endswith(".png"):
         raise ConfigError(f"--plot: expected a .png path, got {args.plot!r}")
     log = read_log(args.log)
@@ -59,14 +90,16 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--scenario: {args.scenario} is not one of the {n} scenarios (0..{n - 1})")
     traj = result.trajectories[args.scenario]
     if args.render is not None:
-        _, nm = replay.rebuild(log)[1:]
+        spec, _, nm = replay.rebuild(log)
         used = render.video(nm, traj["qpos"], traj["time"], args.render, fps=args.fps, renderer=args.renderer,
                             title=f"generation {result.generation}, scenario {args.scenario}",
-                            fall=_fall(result.scenarios[args.scenario]))  # fmt: skip
+                            fall=_fall(result.scenarios[args.scenario]),
+                            pushes=render.pushes_of(spec.scenarios, args.scenario))  # fmt: skip
         print(f"wrote {args.render} ({used})")
     if args.plot is not None:
         plot.joints(traj, args.plot, title=f"{log.path.name}: generation {result.generation}, "
-                                            f"scenario {args.scenario} ({args.backend})")  # fmt: skip
+                                            f"scenario {args.scenario} ({args.backend})",
+                    pushes=render.pushes_of(log.spec().scenarios, args.scenario))  # fmt: skip
         print(f"wrote {args.plot}")
     if not result.ok:
         failed = ", ".join(c.name for c in result.checks if not c.ok)
