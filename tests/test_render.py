@@ -4,6 +4,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +13,8 @@ from test_log import shared_log
 
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
-from mjx_biped.sim import model
-from mjx_biped.tools import render
+from mjx_biped.sim import disturbance, model
+from mjx_biped.tools import pushes, render, render_stick
 
 
 def _swaying(n: int = 41) -> tuple[np.ndarray, np.ndarray]:
@@ -142,3 +143,93 @@ def test_no_working_gl_backend_falls_back_or_is_one_line(tmp_path):
                                   "(egl, osmesa, glfw, glx)"  # fmt: skip
     assert "ConfigError: --renderer mujoco: MUJOCO_GL='no-such-gl'" in done.stderr.splitlines()[-1]
     assert auto.exists() and not forced.exists()
+
+
+def _near(frame: np.ndarray, rgb, tol: int = 40) -> int:
+    """How many pixels of `frame` are within `tol` of colour `rgb` in every channel."""
+    return int(np.all(np.abs(frame.astype(int) - np.asarray(rgb)) < tol, axis=-1).sum())
+
+
+def _hex(c: str) -> tuple[int, int, int]:
+    return tuple(int(c[i : i + 2], 16) for i in (1, 3, 5))
+
+
+def test_push_marks_show_a_push_for_at_least_push_shown():
+    push = render.Push(1.0, 0.001, 20000.0)
+    marks = render.push_marks([push], np.array([0.9, 1.0, 1.2, 1.0 + pushes.PUSH_SHOWN + 0.01, 1.5]))
+    assert marks == [None, (20000.0, "push 20 N s"), (20000.0, "push 20 N s"), None, None]
+    scen = disturbance.push(np.array([[20000.0, 0.0], [-5000.0, 0.0]]), np.array([[1.0, 2.0], [0.5, 2.0]]),
+                            np.array([[0.001, 0.001], [0.002, 0.001]]))  # fmt: skip
+    (only,) = render.pushes_of(scen, 1)  # the empty push left out
+    assert (only.start, only.force) == (0.5, -5000.0) and only.impulse == pytest.approx(-10.0)
+
+
+def test_stick_figure_shows_travel_the_push_both_legs_and_a_caption(tmp_path):
+    t = np.arange(13) * 0.05
+    q = np.zeros((13, len(model.QPOS_NAMES)))
+    q[:, 0] = np.linspace(0.0, 0.6, 13)  # the torso travels 0.6 m, its pose unchanged
+    q[:, 4] = 0.4  # knee_l bent: the legs apart
+    out, still = tmp_path / "walk.gif", tmp_path / "still.gif"
+    push = [render.Push(0.2, 0.001, 20000.0)]
+    render.video(model.native_model(), q, t, out, fps=20, renderer="stick", title="generation 3, scenario 1",
+                 pushes=push)  # fmt: skip
+    q_still = q.copy()
+    q_still[:, 0] = 0.0
+    render.video(model.native_model(), q_still, t, still, fps=20, renderer="stick", pushes=push)
+    frames, still_frames = _frames(out), _frames(still)
+    floor = slice(200, 235)  # the floor's ticks and labels (the body stands above)
+    assert np.abs(frames[0][floor].astype(int) - frames[-1][floor].astype(int)).sum() > 0  # the ticks moved
+    assert np.array_equal(still_frames[0][floor], still_frames[-1][floor])  # they are fixed to the world
+    red = [_near(f[30:190, :180], _hex(render_stick.PUSH), 20) for f in frames]  # not the right leg's red
+    assert red[:4] == [0] * 4 and min(red[4:11]) > 40 and red[11:] == [0, 0]  # 0.2..0.5 s (PUSH_SHOWN)
+    assert _near(frames[0], _hex(render_stick.LEFT)) > 50 and _near(frames[0], _hex(render_stick.RIGHT)) > 50
+    assert _near(frames[0][:30, 160:], (30, 30, 30), 8) > 500  # the caption's box, top right
+
+
+_NO_GL_REPLAY = [sys.executable, "-m", "mjx_biped.cli.main", "replay", "LOG", "--render", "OUT", "--renderer", "mujoco"]
+
+
+def test_replay_renderer_mujoco_without_opengl_fails_before_replaying(tmp_path):
+    """`replay --renderer mujoco` with a MUJOCO_GL that cannot work: one line, exit 2, and no replay
+    (its summary would come first, after minutes of compiling and simulating)."""
+    log = Path(__file__).parent.parent / "results" / "videos" / "manual_pd.mcap"
+    cmd = [str(log) if a == "LOG" else str(tmp_path / "v.gif") if a == "OUT" else a for a in _NO_GL_REPLAY]
+    env = {**os.environ, "MUJOCO_GL": "no-such-gl"}
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stdout == ""  # nothing replayed
+    assert done.stderr.strip().splitlines() == ["error: --renderer mujoco: MUJOCO_GL='no-such-gl' is not a backend "
+                                                "MuJoCo knows (egl, osmesa, glfw, glx)"]  # fmt: skip
+    assert not (tmp_path / "v.gif").exists()
+
+
+_EGL_WALK = """
+import numpy as np
+from mjx_biped.sim import model
+from mjx_biped.tools import render
+q = np.zeros((13, 7)); q[:, 0] = np.linspace(0, 0.6, 13); t = np.arange(13) * 0.05
+try:
+    print(render.video(model.native_model(), q, t, {out!r}, fps=20, renderer="mujoco", title="generation 3, scenario 1",
+                       pushes=[render.Push(0.2, 0.001, 20000.0)]))
+except Exception as e:
+    print("UNAVAILABLE", e)
+"""
+
+
+def test_mujoco_video_tracks_over_a_marked_floor_and_draws_the_push(tmp_path):
+    out = tmp_path / "walk.gif"
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    code = _EGL_WALK.format(out=str(out))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    lines = done.stdout.strip().splitlines()
+    if not lines or lines[-1].startswith("UNAVAILABLE"):
+        pytest.skip(f"no EGL here: {lines[-1] if lines else done.stderr[-300:]}")
+    frames = _frames(out)
+    assert len(frames) == 13
+    floor = slice(150, 240)
+    assert np.abs(frames[0][floor].astype(int) - frames[-1][floor].astype(int)).mean() > 5  # the floor moved by
+    torso = [_near(f[20:110, 140:180], (200, 150, 75), 50) for f in frames]  # in the middle: the camera follows
+    assert min(torso) > 100
+    red = [_near(f[30:150, :150], (185, 50, 50), 25) for f in frames]  # the arrow, behind (left of) the torso
+    assert red[:4] == [0] * 4 and min(red[4:11]) > 30 and red[11:] == [0, 0]
+    assert _near(frames[0][:30, 160:], (30, 30, 30), 8) > 500  # the caption's box, top right

@@ -37,6 +37,7 @@ FORMATS = (".gif", ".mp4")
 RENDERERS = ("auto", "mujoco", "stick")
 FALL_MARGIN = 0.5  # s of video kept after a fall
 FALL_COLOUR = (220, 0, 0)  # the fall label's banner
+PUSH_TEXT = (255, 90, 90)  # the caption's push line
 GIF_COLOURS = 48  # one palette for the whole GIF (from its first frames): unchanged pixels stay unchanged
 
 
@@ -108,9 +109,11 @@ def mark_fall(frames: list[np.ndarray], time: np.ndarray, fall: float) -> list[n
     return out
 
 
-def caption(frames: list[np.ndarray], time: np.ndarray, x: np.ndarray, title: str) -> list[np.ndarray]:
+def caption(frames: list[np.ndarray], time: np.ndarray, x: np.ndarray, title: str,
+            marks: Sequence[tuple[float, str] | None] = ()) -> list[np.ndarray]:  # fmt: skip
     """Each frame with `title` and "t = 1.25 s, x = 0.43 m" (the torso's distance) in its top-right
-    corner, white on a dark box (the fall banner takes the top-left)."""
+    corner, white on a dark box (the fall banner takes the top-left), and in red below them the
+    push acting then (`push_marks`), if any."""
     from PIL import Image, ImageDraw, ImageFont
 
     try:
@@ -118,15 +121,19 @@ def caption(frames: list[np.ndarray], time: np.ndarray, x: np.ndarray, title: st
     except (TypeError, OSError):  # Pillow without FreeType: the fixed bitmap font
         font = ImageFont.load_default()
     out = []
-    for f, t, xf in zip(frames, np.asarray(time, np.float64), np.asarray(x, np.float64), strict=True):
-        im = Image.fromarray(f)
+    for f, (t, xf) in enumerate(zip(np.asarray(time, np.float64), np.asarray(x, np.float64), strict=True)):
+        im = Image.fromarray(frames[f])
         draw = ImageDraw.Draw(im)
-        text = "\n".join(line for line in (title, f"t = {t:.2f} s, x = {xf:+.2f} m") if line)
-        left, top, right, bottom = draw.multiline_textbbox((0, 0), text, font=font, align="right")
-        w = im.size[0]
-        x0 = w - (right - left) - 8
-        draw.rectangle([x0 - 3, 0, w, bottom - top + 7], fill=(30, 30, 30))
-        draw.multiline_text((x0 - left, 3 - top), text, fill=(255, 255, 255), font=font, align="right")
+        lines = [(line, (255, 255, 255)) for line in (title, f"t = {t:.2f} s, x = {xf:+.2f} m") if line]
+        mark = marks[f] if f < len(marks) else None
+        if mark is not None:
+            lines.append((mark[1], PUSH_TEXT))
+        boxes = [draw.textbbox((0, 0), text, font=font) for text, _ in lines]
+        w, step = im.size[0], max(b[3] - b[1] for b in boxes) + 3
+        x0 = w - max(b[2] - b[0] for b in boxes) - 8
+        draw.rectangle([x0 - 3, 0, w, 4 + step * len(lines)], fill=(30, 30, 30))
+        for i, ((text, colour), b) in enumerate(zip(lines, boxes, strict=True)):
+            draw.text((w - (b[2] - b[0]) - 5 - b[0], 3 + i * step - b[1]), text, fill=colour, font=font)
         out.append(np.asarray(im).copy())
     return out
 
@@ -195,7 +202,7 @@ def video(model: mujoco.MjModel, qpos: np.ndarray, time: np.ndarray, out: str | 
     if frames is None:
         frames = render_stick.frames(model, qpos, width, height, marks)
         used = used or "matplotlib stick figure"
-    frames = caption(frames, time, qpos[:, 0], title)  # qpos[0]: root_x, the torso's travel
+    frames = caption(frames, time, qpos[:, 0], title, marks)  # qpos[0]: root_x, the torso's travel
     if fall is not None:
         frames = mark_fall(frames, time, fall)
     _write(frames, Path(out), fps)

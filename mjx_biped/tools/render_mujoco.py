@@ -99,14 +99,15 @@ def _metres(scene: mujoco.MjvScene, x: float) -> None:
         _add(scene, mujoco.mjtGeom.mjGEOM_SPHERE, (0.001, 0, 0), (k + 0.03, -0.8, 0.01), (1, 1, 1, 0), f"{k} m")
 
 
-def _arrow(scene: mujoco.MjvScene, at: np.ndarray, force: float, label: str) -> None:
+def _arrow(scene: mujoco.MjvScene, at: np.ndarray, force: float) -> None:
     """A red arrow along the push's direction, its head just short of the torso's centre of mass."""
     sign = 1.0 if force >= 0 else -1.0
     head = at - np.array([sign * 0.08, 0.15, 0.0])  # a little towards the camera: in front of the body
     tail = head - np.array([sign * ARROW_LENGTH, 0.0, 0.0])
-    g = _add(scene, mujoco.mjtGeom.mjGEOM_ARROW, (0, 0, 0), (0, 0, 0), PUSH_RGBA, label)
+    g = _add(scene, mujoco.mjtGeom.mjGEOM_ARROW, (0, 0, 0), (0, 0, 0), PUSH_RGBA)
     if g is not None:
         mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, ARROW_WIDTH, tail, head)
+        g.emission = 0.8  # bright red from any side, whatever the light
 
 
 def frames(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int,
@@ -133,7 +134,7 @@ def frames(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int,
             _metres(renderer.scene, x)
             push = pushes[f] if f < len(pushes) else None
             if push is not None:
-                _arrow(renderer.scene, np.array(d.xipos[torso]), *push)
+                _arrow(renderer.scene, np.array(d.xipos[torso]), push[0])  # its label: in the caption
             out.append(renderer.render().copy())
     finally:
         renderer.close()

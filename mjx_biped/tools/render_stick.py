@@ -54,7 +54,6 @@ def frames(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int,
     (left,) = ax.plot([], [], "-o", color=LEFT, lw=3, ms=3, label="left")
     ax.legend(handles=[left, right], loc="upper left", fontsize=6, frameon=False, handlelength=2.5)
     arrow = ax.annotate("", (0, 0), (0, 0), arrowprops={"arrowstyle": "-|>", "color": PUSH, "lw": 2.5})
-    push_text = ax.text(0, 0, "", color=PUSH, fontsize=6, ha="center", va="bottom")
     out = []
     try:
         for f in range(len(pos)):
@@ -64,16 +63,13 @@ def frames(model: mujoco.MjModel, qpos: np.ndarray, width: int, height: int,
             right.set_data(*np.array([p["hip"], p["knee_r"], p["ankle_r"]]).T)
             ax.set_xlim(p["hip"][0] - HALF_VIEW, p["hip"][0] + HALF_VIEW)
             push = pushes[f] if f < len(pushes) else None
-            arrow.set_visible(push is not None)
-            push_text.set_visible(push is not None)
+            arrow.set_visible(push is not None)  # its label: in the caption
             if push is not None:
                 at = (p["hip"] + p["head"]) / 2
                 sign = 1.0 if push[0] >= 0 else -1.0
                 head = at - (sign * 0.08, 0.0)
                 tail = head - (sign * ARROW_LENGTH, 0.0)
                 arrow.xy, arrow.xyann = tuple(head), tuple(tail)  # type: ignore[attr-defined]
-                push_text.set_position(((head[0] + tail[0]) / 2, head[1] + 0.04))
-                push_text.set_text(push[1])
             fig.canvas.draw()
             out.append(np.asarray(fig.canvas.buffer_rgba())[:, :, :3].copy())
     finally:
