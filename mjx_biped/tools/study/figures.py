@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mjx_biped.tools.plot import history_series, pyplot
+from mjx_biped.tools.plot import history_series, pyplot, whole_generations
 from mjx_biped.tools.study.rows import PUSH_START, ROWS
 from mjx_biped.tools.study.table import members, outcomes
 
@@ -40,6 +40,7 @@ def fitness_curves(root: Path, out: Path) -> Path | None:
         ax.set_xlabel("generation", fontsize=8)
         ax.set_ylabel("best ever fitness", fontsize=8)
         ax.tick_params(labelsize=7)
+        whole_generations(ax)
         ax.legend(fontsize=6)
     for ax in list(axes.flat)[len(ga) :]:
         ax.axis("off")
