@@ -8,7 +8,7 @@ from PIL import Image
 from mjx_biped.cli.main import main
 from mjx_biped.cli.plot import FITNESS_PNG
 from mjx_biped.errors import ConfigError
-from mjx_biped.tools import plot
+from mjx_biped.tools import plot, pushes
 
 HEADER = "generation,fitness_best,fitness_mean,fitness_std,invalid,best_ever,fitness_resim,reproduces"
 
@@ -38,7 +38,7 @@ def test_plot_of_a_no_mcap_run_leaves_evolves_plot(no_mcap_run, capsys):
     assert f"wrote {png}" in out and "no joint plot" in out
     assert (no_mcap_run / "fitness.png").read_bytes() == b"evolve's plot"
     with Image.open(png) as im:
-        assert im.size == (640, 400) and im.info["Software"] == plot.SOFTWARE
+        assert im.size == (640, 560) and im.info["Software"] == plot.SOFTWARE  # two panels: the best on its own scale
     assert plot.made_here(png) and not plot.made_here(no_mcap_run / "fitness.png")
     assert main(["plot", str(no_mcap_run)]) == 0  # its own file: replaced
 
@@ -69,3 +69,42 @@ def test_damaged_history_names_the_column(no_mcap_run):
     (no_mcap_run / "history.csv").write_text(HEADER + "\n0,x,0,0,0,0,0,1\n")
     with pytest.raises(ConfigError, match="column 'fitness_best': not a number"):
         plot.history_series(no_mcap_run / "history.csv")
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The figures the plot functions draw, kept open instead of saved."""
+    figs = []
+    monkeypatch.setattr(plot, "_save", lambda fig, out: figs.append(fig))
+    monkeypatch.setattr(plot.pyplot(), "close", lambda fig=None: None)
+    return figs
+
+
+def _series(mean: float = -6.0) -> dict:
+    g = np.arange(5)
+    best = np.array([-0.514, -0.5, -0.49, -0.48, -0.474])
+    return {"generation": g, "best": best, "best_ever": best, "resim": best, "mean": np.full(5, mean),
+            "std": np.full(5, 1.0)}  # fmt: skip
+
+
+def test_fitness_plot_shows_the_best_on_its_own_scale_with_whole_generations(drawn):
+    plot.fitness_plot(_series(), "unused.png", "run")
+    pop, top = drawn[0].axes
+    lo, hi = top.get_ylim()
+    assert hi - lo < 0.1  # the champion's gain of 0.04 fills the lower panel ...
+    assert pop.get_ylim()[0] < -6.5  # ... while the upper one spans the population's mean -6 +- 1
+    drawn[0].canvas.draw()
+    ticks = [t for t in top.get_xticks() if top.get_xlim()[0] <= t <= top.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks)  # 5 generations: no 0.5 ticks
+
+
+def test_joints_plot_marks_the_push_and_tells_the_legs_apart(drawn):
+    t = np.arange(101) * 0.01
+    traj = {"time": t, "qpos": np.zeros((101, 7)), "state": np.zeros((101, 12)), "torque": np.zeros((101, 6))}
+    plot.joints(traj, "unused.png", "run", pushes=[pushes.Push(0.5, 0.001, 20000.0)])
+    for ax in drawn[0].axes:
+        left, right, *rest = ax.get_lines()
+        assert left.get_linestyle() == "-" and right.get_linestyle() == "--"
+        assert left.get_color() != right.get_color() and left.get_linewidth() > right.get_linewidth()
+        (mark,) = rest  # the push: a vertical line at its start
+        assert list(mark.get_xdata()) == [0.5, 0.5] and mark.get_label() == "push 20 N s"

@@ -148,3 +148,16 @@ def test_markdown_escapes_pipes_in_overrides(tmp_path):
     s = spec.load(tmp_path / "s.toml", out=tmp_path / "o")
     row = report.markdown(s, report.rows(s)).splitlines()[-1]
     assert row.startswith('| m000 | genome.init_file="a\\|b", genome.init="random" | not started |')
+
+
+def test_the_plot_ticks_whole_generations(sweep, monkeypatch):
+    from matplotlib.figure import Figure
+
+    saved = []
+    real = Figure.savefig
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *a, **k: (saved.append(fig), real(fig, *a, **k))[1])
+    fake_run(sweep, 0, ["1.0", "2.0", "2.5"])  # 3 generations: matplotlib's own ticks would be 0, 0.25, ...
+    report.write(sweep)
+    (ax,) = saved[0].axes
+    ticks = [t for t in ax.get_xticks() if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+    assert ticks and all(float(t).is_integer() for t in ticks)
