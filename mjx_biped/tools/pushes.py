@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +26,7 @@ class Push:
         return self.start - 1e-9 <= t <= self.start + max(self.length, PUSH_SHOWN) + 1e-9
 
 
-def pushes_of(scenarios, e: int) -> list[Push]:
+def pushes_of(scenarios: Any, e: int) -> list[Push]:
     """Scenario e's pushes (of a `disturbance.Push` batch, leaves (E, P)), the empty ones left out."""
     force, start, length = (np.asarray(getattr(scenarios, k), np.float64)[e].reshape(-1)
                             for k in ("force", "start", "length"))  # fmt: skip
