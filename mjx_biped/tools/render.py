@@ -124,6 +124,7 @@ def caption(frames: list[np.ndarray], time: np.ndarray, x: np.ndarray, title: st
     for f, (t, xf) in enumerate(zip(np.asarray(time, np.float64), np.asarray(x, np.float64), strict=True)):
         im = Image.fromarray(frames[f])
         draw = ImageDraw.Draw(im)
+        xf = xf if abs(xf) >= 0.005 else 0.0  # no "-0.00 m"
         lines = [(line, (255, 255, 255)) for line in (title, f"t = {t:.2f} s, x = {xf:+.2f} m") if line]
         mark = marks[f] if f < len(marks) else None
         if mark is not None:
