@@ -12,9 +12,8 @@ same bits as the unpadded controller and the start left out (tests/test_episode.
 check, early exit against the recorded run).
 
 - `stand`: `STAND_BATCH` one-stage controllers, `STAND` (2 s, metrics only): tests/test_episode.py,
-  test_lqr.py, test_small_linalg.py and test_solver_setting.py on the default model, and
-  test_solver_setting.py at `FAST`, the program `mjx-biped bench` times in tests/test_bench.py (its
-  own arguments: the same batch, duration, manual PD and one push per episode).
+  test_lqr.py and test_small_linalg.py on the default model; test_solver_setting.py runs its grid in
+  this shape on unlimited motors (the standing experiments'), at 4/8 and at `FAST`: two programs of its own.
 - `short`: `SHORT_BATCH` episodes of `SHORT_STAGES` stages, qpos0 given, for `SHORT` (0.85 s, metrics
   in early-exit chunks: tests/test_fitness.py, test_episode.py), `SHORT_PLAIN` (the same, every step:
   test_genomes.py, test_episode.py), `SHORT_TRACE` (the same, every step recorded:
@@ -23,8 +22,9 @@ check, early exit against the recorded run).
   test_episode.py's decimation).
 - `walk`: a gait controller (the hand-made walker, experiments/hand_walker.json) alone, load-limited
   ankles, for `WALK` (12 s: its ten steps and a stand): tests/test_gait.py and test_solver_setting.py
-  (which also runs it at `FAST`); for 20 s walking on (test_gait.py); experiments/walk_hand.toml's
-  first 2 s (test_walking_metrics.py: every touchdown a step, which the stand at the end is not).
+  (which also runs it at `FAST`, a program of its own); for 20 s walking on (test_gait.py);
+  experiments/walk_hand.toml's first 2 s (test_walking_metrics.py: every touchdown a step, which the
+  stand at the end is not).
 - `forward`: one jitted `mjx.forward` at a given state (tests/test_coords.py, test_ground_measures.py).
 """
 

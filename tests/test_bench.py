@@ -6,24 +6,18 @@ import types
 
 import numpy as np
 import pytest
-import sim_programs as sp
 
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
 from mjx_biped.tools import bench
 
-B, DURATION = sp.STAND_BATCH, sp.STAND.duration
-N_STEPS = round(DURATION / 0.001)
-
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """One MJX program: tests/sim_programs.py's `stand` at the experiments' solver 1/4 (B = 66, 2 s
-    episodes: the one tests/test_solver_setting.py runs, so no compile of its own); native on at B=4."""
+    """One MJX compile: B=4, 0.05 s episodes, native on at B=4; solver 1/2 compiles fastest."""
     out = tmp_path_factory.mktemp("bench") / "new" / "bench.json"  # --out folders are created
-    argv = ["bench", "--batch", str(B), "--duration", str(DURATION), "--native-batch", "4", "--repeats", "2"]
-    solver = ["--iterations", str(sp.FAST.iterations), "--ls-iterations", str(sp.FAST.ls_iterations)]
-    rc = main(argv + ["--native-repeats", "1", *solver, "--out", str(out)])
+    argv = ["bench", "--batch", "4", "--duration", "0.05", "--native-batch", "4", "--repeats", "2"]
+    rc = main(argv + ["--native-repeats", "1", "--iterations", "1", "--ls-iterations", "2", "--out", str(out)])
     return rc, out
 
 
@@ -34,13 +28,13 @@ def test_bench_runs_and_writes_json(tiny_run, capsys):
     assert result["complete"] and result["environment"]["device"]
     assert result["environment"]["cpu_count"] >= 1 and result["environment"]["mujoco"]
     (row,) = result["rows"]
-    assert row["batch"] == B and row["n_steps"] == N_STEPS and len(row["seconds"]) == 2
+    assert row["batch"] == 4 and row["n_steps"] == 50 and len(row["seconds"]) == 2
     for key in ("steps_per_s", "native_steps_per_s", "ratio", "compile_s"):
         assert math.isfinite(row[key]) and row[key] > 0, key
-    assert row["steps_per_s"] == pytest.approx(B * N_STEPS / row["median_s"])
+    assert row["steps_per_s"] == pytest.approx(4 * 50 / row["median_s"])
     assert row["ratio"] == pytest.approx(row["steps_per_s"] / row["native_steps_per_s"])
-    assert row["sweep"]["n"] == B and 0 <= row["sweep"]["fell"] <= B
-    (native,) = result["native"]["1/4"]
+    assert row["sweep"]["n"] == 4 and 0 <= row["sweep"]["fell"] <= 4
+    (native,) = result["native"]["1/2"]
     assert native["batch"] == 4 and native["steps_per_s"] == row["native_steps_per_s"]
 
 

@@ -2,10 +2,11 @@
 default (4, 8): push survival and settling of standing controllers, steps and distance of a walker.
 (docs/perf-notes.md: on a GPU it is ~2x the speed; the experiment files set it.)
 
-The episodes are the shared programs of tests/sim_programs.py: the standing grid is `stand`'s batch
-(the default model, whose 4/8 program tests/test_episode.py and others use, and whose 1/4 program
-`mjx-biped bench` times in tests/test_bench.py), the walker test_gait.py's ten-step walk (4/8) and
-experiments/walk_hand.toml's (1/4, tests/test_walking_metrics.py)."""
+The standing grid runs in `stand`'s batch shape (tests/sim_programs.py) on unlimited motors, as the
+standing experiments (experiments/stand_ga_pd.toml) and the stand_ga_pd champion under test do: two
+programs of its own (no other test stands on unlimited motors for 2 s). The walker is test_gait.py's
+ten-step walk (4/8, shared); its 12 s walk at 1/4 compiles alone (tests/test_walking_metrics.py runs
+experiments/walk_hand.toml for 2 s only)."""
 
 import dataclasses
 import json
@@ -27,8 +28,11 @@ IMPULSES = np.linspace(-80.0, 80.0, 33)  # N s, 1 ms pushes at 0.5 s, both direc
 assert 2 * len(IMPULSES) == sp.STAND_BATCH
 
 
-def _config(solver, base=None):
-    return dataclasses.replace(base or model.BipedConfig(), iterations=solver[0], ls_iterations=solver[1])
+UNLIMITED = model.BipedConfig(motor_limit=float("inf"))  # the standing experiments' motors
+
+
+def _config(solver, base):
+    return dataclasses.replace(base, iterations=solver[0], ls_iterations=solver[1])
 
 
 def _champion():
@@ -40,7 +44,7 @@ def _standing(solver):
     """The manual PD (first half of the batch) and the stand_ga_pd champion under the impulse grid."""
     ctrls = [controllers.manual_pd()] * len(IMPULSES) + [_champion()] * len(IMPULSES)
     pushes = disturbance.impulse_sweep(np.concatenate([IMPULSES, IMPULSES]), start=0.5)
-    return sp.stand(model.load(_config(solver)), ctrls, pushes)
+    return sp.stand(model.load(_config(solver, UNLIMITED)), ctrls, pushes)
 
 
 @pytest.fixture(scope="module")
