@@ -100,16 +100,24 @@ print("RESULT " + json.dumps(out))
 PROBE = e2e_configs.SESSION_CACHE + _EPISODES
 
 
-def _probes(*settings: tuple[str | None, dict[str, str], bool]) -> list[dict]:
-    """PROBE's result under each (XLA_FLAGS or None, extra environment, whether it runs the episodes), the
-    processes run side by side; XLA's compile cache is the test session's (a program compiled under the
-    same flags is loaded)."""
+# A probe's environment without the session's compile cache: it compiles its episodes itself.
+NO_CACHE = {"MJX_BIPED_TEST_SESSION_CACHE": None, "JAX_COMPILATION_CACHE_DIR": None}
+
+
+def _probes(*settings: tuple[str | None, dict[str, str | None], bool]) -> list[dict]:
+    """PROBE's result under each (XLA_FLAGS or None, extra environment (None: unset), whether it runs the
+    episodes), the processes run side by side; XLA's compile cache is the test session's (a program
+    compiled under the same flags is loaded) unless the extra environment unsets it (`NO_CACHE`)."""
     procs = []
     for flags, extra, episodes in settings:
         env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "ONEDNN_MAX_CPU_ISA", cpu_codegen.MARK)}
         if flags is not None:
             env["XLA_FLAGS"] = flags
-        env.update(extra)
+        for k, v in extra.items():
+            if v is None:
+                env.pop(k, None)
+            else:
+                env[k] = v
         env.update(JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
         args = [] if episodes else ["dot-only"]
         procs.append(subprocess.Popen([sys.executable, "-c", PROBE, *args], env=env, stdout=subprocess.PIPE,
@@ -128,13 +136,14 @@ def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
     other instruction sets: XLA's SSE4_2 code (no FMA) gives other episodes, oneDNN's SSE4.1 kernels
     another product of the dots XLA leaves to it. The pinned episodes run first: they are the MJX
     end-to-end tests' champion re-simulation (tests/e2e_configs.py), found in the session's compile cache
-    when another test compiled it, and the same settings by hand are the same XLA flags, so that process
-    loads their program."""
+    when another test compiled it. The same settings by hand are the same XLA flags, so that process
+    runs without the session's cache: it compiles the program itself (beside `other`, which compiles
+    anyway), and its bits can differ from the pinned ones."""
     with e2e_configs.compiling("stand"):
         (pinned,) = _probes((None, {}, True))
     other, by_hand, onednn = _probes(
         ("--xla_cpu_max_isa=SSE4_2", {}, True),
-        (PIN, {"ONEDNN_MAX_CPU_ISA": "AVX2"}, True),
+        (PIN, {"ONEDNN_MAX_CPU_ISA": "AVX2", **NO_CACHE}, True),
         (None, {"ONEDNN_MAX_CPU_ISA": "SSE41"}, False),
     )
     assert (
