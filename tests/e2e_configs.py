@@ -51,13 +51,6 @@ if os.environ.get("MJX_BIPED_TEST_SESSION_CACHE"):
 """
 
 
-def session_cache_env() -> dict[str, str]:
-    """The environment that points a child's JAX at the session's compile cache when it imports JAX
-    (a worker process runs no code of ours before it: `run.resim_workers`)."""
-    return {"JAX_COMPILATION_CACHE_DIR": os.environ["MJX_BIPED_TEST_SESSION_CACHE"],
-            "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "2.0"}  # fmt: skip
-
-
 def stand(*overrides: str) -> Any:
     """data/e2e_stand.toml with `--set`-style overrides (those that change a program share nothing)."""
     return experiment.load(STAND, list(overrides))

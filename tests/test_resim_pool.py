@@ -1,4 +1,5 @@
-"""Champions re-simulated in a worker process: the same bits and program id as in the run's process."""
+"""Champions re-simulated in a worker process, which compiles its own program: the same bits and program
+id as in the run's process."""
 
 from __future__ import annotations
 
@@ -18,9 +19,10 @@ def test_a_worker_process_re_simulates_bit_for_bit(monkeypatch):
     ctrls = [controllers.manual_pd(), controllers.pd([1500.0, 700.0, 400.0], [60.0, 40.0, 20.0])]
     with e2e_configs.compiling("stand"):  # the other MJX end-to-end tests' re-simulation
         mine = e2e_configs.fresh_thread(lambda: [here(c) for c in ctrls])
-    # the worker's JAX uses the session's compile cache: it loads the program compiled here (or by another test)
-    for k, v in e2e_configs.session_cache_env().items():
-        monkeypatch.setenv(k, v)
+    # the worker compiles its program itself (no compile cache: the session's would hand it the program
+    # compiled here), so the check is that a fresh process compiles the same bits, as a run with the
+    # compile cache off needs
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
     pool = ResimPool(1)
     try:
         # what a member run hands its worker: the problem's builder and its re-simulator's recipe
