@@ -1,7 +1,8 @@
 """`run_evolution` on a tiny PD standing search in MJX (tests/data/e2e_stand.toml, the MJX end-to-end
 tests' one experiment): the biped end to end (the run loop itself is tests/test_run_loop.py's, on the
 toy). The search starts from random gains; its champion must stand through the seed's push, forwards
-and backwards, in fresh episodes; the loggers get the biped's spec, model and controllers;
+and backwards, in fresh episodes (the experiment's, scored by the GA's own scoring function too, and
+0.85 s ones); the loggers get the biped's spec, model and controllers;
 the MCAP log replays bit for bit, and says which champions did not reproduce their GA score alone.
 """
 
@@ -14,12 +15,17 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import sim_programs as sp
 
 from mjx_biped.cli.main import main
 from mjx_biped.log import LOG_NAME, ChampionLogger, read_log
 from mjx_biped.problem.biped import BipedProblem
-from mjx_biped.problem.evaluate import champion_episodes
+from mjx_biped.problem.evaluate import champion_episodes, score_jit
 from mjx_biped.sim import model
+from mjx_biped.sim.disturbance import impulse_sweep
+from mjx_biped.sim.model import BipedConfig
+
+UNLIMITED = BipedConfig(motor_limit=float("inf"))
 
 
 @pytest.fixture(scope="module")
@@ -49,6 +55,35 @@ def test_champion_stands_through_the_seed_push(full):
     # in a 0.6 s episode)
     assert float(fit) == result.champion["fitness"] and result.champion["reproduces"] is True
     assert float(fit) == pytest.approx(result.champion["ga_fitness"], rel=1e-3)
+
+
+def test_the_ga_scoring_function_scores_the_champion_alone(full):
+    """`evaluate.score_jit` (the GA's `score`, jitted alone: a program of its own) on the champion under the
+    experiment's scenarios: it stands through both, and scores what the GA scored it, to float32
+    accumulation (the GA's batch of 16 is another XLA program)."""
+    result, _ = full
+    exp = e2e_configs.stand()
+    ctrl = jax.tree_util.tree_map(
+        lambda a: a[None], exp.encoder.decode(np.asarray(result.champion["genome"], np.float32))
+    )
+    fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective)
+    assert metrics.alive.shape == (1, 2) and bool(np.all(metrics.alive)) and not bool(np.any(metrics.diverged))
+    np.testing.assert_allclose(metrics.time_alive, exp.objective.episode.duration, rtol=1e-3)
+    assert set(terms) == set(exp.objective.fitness.default_weights)
+    assert float(fit[0]) == pytest.approx(result.champion["ga_fitness"], rel=1e-3)
+
+
+def test_champion_stands_through_the_seed_push_for_long(full):
+    """The experiment's episodes end 0.2 s after its push; the champion also stands through the seed's
+    push (20 N s at 0.1 s, both ways) to 0.85 s: tests/sim_programs.py's `short` on the experiment's
+    unlimited motors (the program tests/test_walking_metrics.py and test_native.py run)."""
+    result, _ = full
+    exp = e2e_configs.stand()
+    assert exp.biped == UNLIMITED  # the model the champion was bred on, and the shared program's
+    champ = exp.encoder.decode(np.asarray(result.champion["genome"], np.float32))
+    m, _ = sp.short(model.load(exp.biped), [champ] * 2, impulse_sweep([20.0, -20.0], start=0.1))
+    assert bool(np.all(m.alive)) and not bool(np.any(m.diverged))
+    np.testing.assert_allclose(m.time_alive, sp.SHORT.duration, rtol=1e-3)
 
 
 def test_sinks_are_told_everything(full):
