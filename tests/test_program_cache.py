@@ -69,11 +69,14 @@ def test_an_evolve_run_through_the_cache_is_the_run_without(tmp_path, monkeypatc
     """The MJX end-to-end tests' run (tests/e2e_configs.py: the suite's way, no program cache) and the same
     experiment through the program cache, as a user runs it: a staged MJX chunk, the same run."""
     plain, _ = e2e_configs.stand_run()
-    folder = Path(jax.config.jax_compilation_cache_dir) / "mjx-biped-programs"  # program_cache.folder()
-    before = set(folder.glob("chunk-*.jaxexport"))
     monkeypatch.setenv("MJX_BIPED_PROGRAM_CACHE", "on")  # conftest turns it off for the other tests
-    assert program_cache.folder() == folder
+    assert program_cache.folder() == Path(jax.config.jax_compilation_cache_dir) / "mjx-biped-programs"
+    # the programs go to a folder of this test's (the run loop asks `program_cache.folder()`): a session
+    # cache folder preset from an earlier session may hold this chunk already; XLA's cache stays the
+    # session's, so the chunk's compile is still shared
+    folder = tmp_path / "programs"
+    monkeypatch.setattr(program_cache, "folder", lambda: folder)
     cached = e2e_configs.run_stand(e2e_configs.stand(), tmp_path / "cached")
-    assert set(folder.glob("chunk-*.jaxexport")) - before, "the run staged no program"
+    assert list(folder.glob("chunk-*.jaxexport")), "the run staged no program"
     assert (plain.out_dir / "champion.json").read_text() == (tmp_path / "cached" / "champion.json").read_text()
     _same(plain.state, cached.state)
