@@ -65,13 +65,15 @@ def logger(out: Path, exp: Any, cls: type = ChampionLogger) -> ChampionLogger:
 def compiling(program: str) -> Iterator[None]:
     """Hold the session's lock of a shared program while it compiles (or loads): a module on the other
     xdist worker that needs it waits, then loads it, instead of compiling it beside it (the workers start
-    the largest modules at once)."""
+    the largest modules at once). Not reentrant: `flock` locks per open file, so `compiling(p)` inside
+    `compiling(p)` (in this process, or a `fresh_thread` of it) waits for itself for ever; take it
+    flat, around one run or re-simulation, never inside a function that takes it."""
     folder = os.environ.get("MJX_BIPED_TEST_SESSION_CACHE")
     if not folder:
         yield
         return
     locks = Path(folder) / "e2e-locks"
-    locks.mkdir(exist_ok=True)
+    locks.mkdir(parents=True, exist_ok=True)  # a preset session folder may not exist yet
     with open(locks / program, "w") as f:
         fcntl.flock(f, fcntl.LOCK_EX)  # released when the file closes, or the process ends
         yield

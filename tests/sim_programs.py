@@ -97,7 +97,9 @@ def _pad_rows(tree, b: int):
 @contextlib.contextmanager
 def _one_at_a_time(biped, cfg: EpisodeConfig, *args):
     """Hold a lock (a file in the session's compile cache, tests/conftest.py) for the program the model
-    config, `cfg` and these arguments of `rollout` make, across the xdist workers, while it compiles and runs."""
+    config, `cfg` and these arguments of `rollout` make, across the xdist workers, while it compiles and runs.
+    Not reentrant: `flock` locks per open file, so taking the same program's lock again inside it (in this
+    process, or a thread of it) waits for itself for ever; hold it around one `rollout` only."""
     folder = os.environ.get("MJX_BIPED_TEST_SESSION_CACHE")
     if not folder:
         yield
@@ -106,7 +108,7 @@ def _one_at_a_time(biped, cfg: EpisodeConfig, *args):
     shapes = [(jnp.shape(a), jnp.result_type(a)) for a in leaves]
     key = repr((biped.config, cfg, str(tree), shapes, small_linalg.ENABLED))
     locks = Path(folder) / "sim_programs-locks"  # XLA's cache reads only its own *-cache files there
-    locks.mkdir(exist_ok=True)
+    locks.mkdir(parents=True, exist_ok=True)  # a preset session folder may not exist yet
     with open(locks / hashlib.sha256(key.encode()).hexdigest()[:24], "w") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
         try:
