@@ -1,5 +1,9 @@
 """A body that moves like a body (model.joint_ranges, episode.link_fall): a knee that bends one way,
-no leg that spins, and a shin on the floor is a fall; in native MuJoCo and in MJX alike."""
+no leg that spins, and a shin on the floor is a fall; in native MuJoCo and in MJX alike.
+
+Its MJX program is its own, not one of tests/sim_programs.py's: its model (joint ranges on) and its
+episode (link falls, the other fall tests off) are in no other test, and either makes another program
+whatever the batch shape."""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""Perturbed starts (`sim.perturb`) and the robustness report (`mjx-biped robust`) on a committed log."""
+"""Perturbed starts (`sim.perturb`) and the robustness report (`mjx-biped robust`) on a committed log.
+
+The report's MJX program (the log's model and episode with walking steps, its starts x scenarios batch,
+qpos0 and qvel0 given) is a program of its own: no test of tests/sim_programs.py runs that model (ankles
+off, 1/4 solver) or episode, so none can share it; the report and the CLI run in this test share it."""
 
 from __future__ import annotations
 

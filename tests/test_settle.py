@@ -6,10 +6,10 @@ from __future__ import annotations
 import dataclasses
 
 import jax
-import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+import sim_programs as sp
 
 from mjx_biped.problem.spec_io import dataclass_from_dict
 from mjx_biped.sim import controllers, episode, model, native
@@ -57,17 +57,21 @@ def test_settled_mjx_and_native_agree_for_100_ms_where_the_exact_start_parts():
     """Every step of the first 100 ms: from the exact start the saturating controller's MJX and native
     episodes part by more than 1 mm within a few steps (MJX free-falls its first step, native stands on
     the floor); from the settled start they stay within 1e-5 and their feet's contacts agree."""
-    biped = model.load(CFG)
-    ctrls = jax.tree_util.tree_map(lambda a: jnp.stack([a, a]), _violent())
-    none = D.push(np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((2, 1)))
     q0 = np.stack([np.zeros(7), settled_qpos(model.native_model(CFG))])  # exact, settled
     cfg = episode.EpisodeConfig(duration=0.1, record_every=1)
-    _, traj = episode.rollout(biped, ctrls, none, cfg, jnp.asarray(q0, jnp.float32))
+    # MJX: tests/sim_programs.py's shared `short` program on the default model (every step recorded, for
+    # 0.85 s: its first 101 frames are these 100 ms; a fall ends no simulation, only its metrics)
+    _, traj = sp.short(model.load(CFG), [_violent()] * 2, cfg=sp.SHORT_TRACE, qpos0=q0)
+    assert sp.SHORT_TRACE.record_every == 1 and dataclasses.replace(sp.SHORT_TRACE, duration=0.1) == cfg
+    frames = cfg.n_steps(CFG.timestep) + 1
+    ctrls = controllers.stack([_violent()] * 2)
+    none = D.push(np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((2, 1)))
     r = native.rollout(model.native_model(CFG), CFG, ctrls, none, cfg, 1, q0)
-    diff = np.max(np.abs(np.asarray(traj.qpos, np.float64) - r.qpos), axis=-1)  # (2, 101): m and rad
+    assert r.qpos.shape[1] == frames
+    diff = np.max(np.abs(np.asarray(traj.qpos[:, :frames], np.float64) - r.qpos), axis=-1)  # (2, 101): m and rad
     assert np.max(diff[0]) > 1e-3
     assert np.max(diff[1]) < 1e-5
-    contacts = np.asarray(traj.contacts)
+    contacts = np.asarray(traj.contacts[:, :frames])
     assert np.array_equal(contacts[1, 1:], r.contacts[1, 1:])  # MJX frame 0 is before the first step
     assert np.all(contacts[1, 0])
 

@@ -1,6 +1,11 @@
 """Walking steps (`episode.steps = "walking"`): the other foot stays on the ground through the swing
 (a hop is no step), and the body is still up `step_hold` after the landing (a step during a fall is
-no step); flight time is a metric of its own. The same counts in MJX and native MuJoCo."""
+no step); flight time is a metric of its own. The same counts in MJX and native MuJoCo.
+
+The MJX flipper episode is a program of its own, not one of tests/sim_programs.py's: the flipper's model
+(ankles off, the experiments' 1/4 solver) and its walking-steps episode are in no other test, and either
+makes another program (tests/test_robustness.py's flipper, another log, runs 5 s episodes without a
+trajectory from perturbed starts: no program in common either)."""
 
 from __future__ import annotations
 
