@@ -8,8 +8,9 @@ shapes, a test's rows padded to the batch (copies of its first row, dropped from
 its controllers padded to the stage count (hold stages that are never reached; `pad_stages` refuses a
 controller it would change) and its start given as qpos0 (zeros when standing). Measured when this was
 made, on `short`'s metrics: a one-stage PD padded to 3 stages, and qpos0 zeros against none, give the
-same bits as the unpadded controller and the start left out (tests/test_episode.py keeps the third
-check, early exit against the recorded run).
+same bits as the unpadded controller and the start left out; tests/test_sim_programs.py asserts both
+without a rollout (the same start carry; the same torques and stage state, step by step), and
+tests/test_episode.py keeps the third check, early exit against the recorded run.
 
 - `stand`: `STAND_BATCH` one-stage controllers, `STAND` (2 s, metrics only): tests/test_episode.py,
   test_lqr.py and test_small_linalg.py on the default model; test_solver_setting.py runs its grid in
