@@ -51,13 +51,6 @@ if os.environ.get("MJX_BIPED_TEST_SESSION_CACHE"):
 """
 
 
-def session_cache_env() -> dict[str, str]:
-    """The environment that points a child's JAX at the session's compile cache when it imports JAX
-    (a worker process runs no code of ours before it: `run.resim_workers`)."""
-    return {"JAX_COMPILATION_CACHE_DIR": os.environ["MJX_BIPED_TEST_SESSION_CACHE"],
-            "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "2.0"}  # fmt: skip
-
-
 def stand(*overrides: str) -> Any:
     """data/e2e_stand.toml with `--set`-style overrides (those that change a program share nothing)."""
     return experiment.load(STAND, list(overrides))
@@ -72,13 +65,15 @@ def logger(out: Path, exp: Any, cls: type = ChampionLogger) -> ChampionLogger:
 def compiling(program: str) -> Iterator[None]:
     """Hold the session's lock of a shared program while it compiles (or loads): a module on the other
     xdist worker that needs it waits, then loads it, instead of compiling it beside it (the workers start
-    the largest modules at once)."""
+    the largest modules at once). Not reentrant: `flock` locks per open file, so `compiling(p)` inside
+    `compiling(p)` (in this process, or a `fresh_thread` of it) waits for itself for ever; take it
+    flat, around one run or re-simulation, never inside a function that takes it."""
     folder = os.environ.get("MJX_BIPED_TEST_SESSION_CACHE")
     if not folder:
         yield
         return
     locks = Path(folder) / "e2e-locks"
-    locks.mkdir(exist_ok=True)
+    locks.mkdir(parents=True, exist_ok=True)  # a preset session folder may not exist yet
     with open(locks / program, "w") as f:
         fcntl.flock(f, fcntl.LOCK_EX)  # released when the file closes, or the process ends
         yield

@@ -8,13 +8,13 @@ shapes, a test's rows padded to the batch (copies of its first row, dropped from
 its controllers padded to the stage count (hold stages that are never reached; `pad_stages` refuses a
 controller it would change) and its start given as qpos0 (zeros when standing). Measured when this was
 made, on `short`'s metrics: a one-stage PD padded to 3 stages, and qpos0 zeros against none, give the
-same bits as the unpadded controller and the start left out (tests/test_episode.py keeps the third
-check, early exit against the recorded run).
+same bits as the unpadded controller and the start left out; tests/test_sim_programs.py asserts both
+without a rollout (the same start carry; the same torques and stage state, step by step), and
+tests/test_episode.py keeps the third check, early exit against the recorded run.
 
 - `stand`: `STAND_BATCH` one-stage controllers, `STAND` (2 s, metrics only): tests/test_episode.py,
-  test_lqr.py, test_small_linalg.py and test_solver_setting.py on the default model, and
-  test_solver_setting.py at `FAST`, the program `mjx-biped bench` times in tests/test_bench.py (its
-  own arguments: the same batch, duration, manual PD and one push per episode).
+  test_lqr.py and test_small_linalg.py on the default model; test_solver_setting.py runs its grid in
+  this shape on unlimited motors (the standing experiments'), at 4/8 and at `FAST`: two programs of its own.
 - `short`: `SHORT_BATCH` episodes of `SHORT_STAGES` stages, qpos0 given, for `SHORT` (0.85 s, metrics
   in early-exit chunks: tests/test_fitness.py, test_episode.py), `SHORT_PLAIN` (the same, every step:
   test_genomes.py, test_episode.py), `SHORT_TRACE` (the same, every step recorded:
@@ -23,8 +23,9 @@ check, early exit against the recorded run).
   test_episode.py's decimation).
 - `walk`: a gait controller (the hand-made walker, experiments/hand_walker.json) alone, load-limited
   ankles, for `WALK` (12 s: its ten steps and a stand): tests/test_gait.py and test_solver_setting.py
-  (which also runs it at `FAST`); for 20 s walking on (test_gait.py); experiments/walk_hand.toml's
-  first 2 s (test_walking_metrics.py: every touchdown a step, which the stand at the end is not).
+  (which also runs it at `FAST`, a program of its own); for 20 s walking on (test_gait.py);
+  experiments/walk_hand.toml's first 2 s (test_walking_metrics.py: every touchdown a step, which the
+  stand at the end is not).
 - `forward`: one jitted `mjx.forward` at a given state (tests/test_coords.py, test_ground_measures.py).
 """
 
@@ -97,7 +98,9 @@ def _pad_rows(tree, b: int):
 @contextlib.contextmanager
 def _one_at_a_time(biped, cfg: EpisodeConfig, *args):
     """Hold a lock (a file in the session's compile cache, tests/conftest.py) for the program the model
-    config, `cfg` and these arguments of `rollout` make, across the xdist workers, while it compiles and runs."""
+    config, `cfg` and these arguments of `rollout` make, across the xdist workers, while it compiles and runs.
+    Not reentrant: `flock` locks per open file, so taking the same program's lock again inside it (in this
+    process, or a thread of it) waits for itself for ever; hold it around one `rollout` only."""
     folder = os.environ.get("MJX_BIPED_TEST_SESSION_CACHE")
     if not folder:
         yield
@@ -106,7 +109,7 @@ def _one_at_a_time(biped, cfg: EpisodeConfig, *args):
     shapes = [(jnp.shape(a), jnp.result_type(a)) for a in leaves]
     key = repr((biped.config, cfg, str(tree), shapes, small_linalg.ENABLED))
     locks = Path(folder) / "sim_programs-locks"  # XLA's cache reads only its own *-cache files there
-    locks.mkdir(exist_ok=True)
+    locks.mkdir(parents=True, exist_ok=True)  # a preset session folder may not exist yet
     with open(locks / hashlib.sha256(key.encode()).hexdigest()[:24], "w") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
         try:
