@@ -10,6 +10,9 @@ from pathlib import Path
 
 from mjx_biped.errors import ConfigError
 
+# mjx_biped.log.LOG_NAME, for --help texts (the log package imports JAX; tests/test_cli_help.py checks they agree)
+LOG_NAME = "champions.mcap"
+
 
 def _number(name: str, strict: bool):
     """An argparse type: a finite number > 0 (strict) or >= 0, named in its error."""

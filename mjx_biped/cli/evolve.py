@@ -7,15 +7,15 @@ import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from mjx_biped.cli.common import LOG_NAME
 from mjx_biped.errors import ConfigError
-from mjx_biped.log import LOG_NAME, ChampionLogger
-from mjx_biped.problem import experiment
-from mjx_biped.problem.champion import GenerationSink
-from mjx_biped.run import checkpoint
-from mjx_biped.run.folder import RunDir
-from mjx_biped.run.loop import run_evolution
 from mjx_biped.run.progress import Progress, duration
+
+if TYPE_CHECKING:  # imported in `run`: `--help` imports neither JAX nor MuJoCo
+    from mjx_biped.problem.champion import GenerationSink
+    from mjx_biped.run.folder import RunDir
 
 DEFAULT_ROOT = "results/runs"
 
@@ -83,6 +83,12 @@ def _span(gens: list[int], most: int = 8) -> str:
 
 
 def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
+    from mjx_biped.log import ChampionLogger
+    from mjx_biped.problem import experiment
+    from mjx_biped.run import checkpoint
+    from mjx_biped.run.folder import RunDir
+    from mjx_biped.run.loop import run_evolution
+
     exp = experiment.load(args.experiment, args.overrides)
     settings, problem = exp.settings(), exp.problem()
     out = args.out or f"{DEFAULT_ROOT}/{exp.name}"

@@ -4,14 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import jax
-import mujoco
-import numpy as np
-
-from mjx_biped import __version__, cpu_codegen
-from mjx_biped.sim import model
-from mjx_biped.sim.coords import STATE_NAMES
-
 
 def add_parser(sub, name: str) -> argparse.ArgumentParser:
     p = sub.add_parser(name, help="versions, devices and the biped model")
@@ -20,6 +12,14 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    import jax  # here, not at the top: `--help` imports neither JAX nor MuJoCo
+    import mujoco
+    import numpy as np
+
+    from mjx_biped import __version__, cpu_codegen
+    from mjx_biped.sim import model
+    from mjx_biped.sim.coords import STATE_NAMES
+
     cfg = model.BipedConfig()
     if args.mjcf:
         print(model.mjcf(cfg))

@@ -7,14 +7,9 @@ import shlex
 import sys
 import time
 
+from mjx_biped.cli.common import LOG_NAME
 from mjx_biped.errors import ConfigError
-from mjx_biped.log import LOG_NAME
-from mjx_biped.problem import experiment
-from mjx_biped.run.loop import program_key
 from mjx_biped.run.progress import Progress, duration
-from mjx_biped.sweep import spec
-from mjx_biped.sweep.progress import SweepProgress
-from mjx_biped.sweep.runner import SweepOptions, run_sweep
 
 
 def add_parser(sub, name: str) -> argparse.ArgumentParser:
@@ -22,7 +17,7 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
         name,
         help="run a sweep file: a base experiment x a grid of overrides and seeds, members of one shape as one program",
     )
-    p.add_argument("sweep", help="sweep TOML file (see experiments/sweep_*.toml and docs/sweeps.md)")
+    p.add_argument("sweep", help="sweep TOML file (see experiments/sweeps/*.toml and docs/sweeps.md)")
     p.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
         help="add to the file's [set] for every member, e.g. --set run.population=64 (value parsed as TOML)",
@@ -53,6 +48,12 @@ def add_parser(sub, name: str) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from mjx_biped.problem import experiment  # here, not at the top: `--help` imports neither JAX nor MuJoCo
+    from mjx_biped.run.loop import program_key
+    from mjx_biped.sweep import spec
+    from mjx_biped.sweep.progress import SweepProgress
+    from mjx_biped.sweep.runner import SweepOptions, run_sweep
+
     sweep = spec.load(args.sweep, out=args.out, sets=experiment.parse_overrides(args.overrides))
     if args.scene_scenarios < 0:
         raise ConfigError(f"--scene-scenarios: must be >= 0, got {args.scene_scenarios}")
