@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from mjx_biped.cli.common import non_negative, out_folder, positive, write_json_atomic
@@ -94,6 +95,11 @@ def run(args: argparse.Namespace) -> int:
     ctrl = controller_for(args, bcfg)
     biped = model.load(bcfg)
     impulses = np.arange(args.impulse_step, args.max_impulse + 1e-9, args.impulse_step)
+    steps = round(args.duration / args.timestep)
+    # on stderr, before the silent part: compiling the rollout takes a minute or more on a CPU with an
+    # empty compile cache (seconds once cached); stdout stays the report
+    print(f"compiling and running {len(impulses) + 1} pushed episodes of {steps} steps as one batched call "
+          "(the compile is cached for next time)...", file=sys.stderr, flush=True)  # fmt: skip
     report = sweep(biped, ctrl, impulses, EpisodeConfig(duration=args.duration), args.push_time, args.push_length)
     for line in report_lines(args, report, impulses):
         print(line)
