@@ -161,7 +161,7 @@ def test_stand_prints_no_none_and_no_unrounded_float(first_fall, settling):
 def test_progress_numbers_generations_from_0():
     buf = io.StringIO()
     Progress(16, stream=buf, live=False).generation(15, 1.0, 0.5, 2.0, 1e5, 0.0)
-    assert buf.getvalue().startswith("gen 15 (16 of 16)  best 1  mean 0.5  best ever 2")
+    assert buf.getvalue().startswith("gen 15 (16 of 16)  GA best 1  mean 0.5  re-simulated best ever 2")
 
 
 def test_lqr_writes_nothing_by_default_and_creates_its_out_folder(tmp_path, monkeypatch, capsys):

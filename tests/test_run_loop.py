@@ -179,7 +179,10 @@ def test_cli_writes_the_run_and_never_replaces_it(toy_file, tmp_path, capsys):
     out = tmp_path / "cli"
     assert main(["evolve", str(toy_file), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "gen 5 (6 of 6)  best" in printed and "steps/s  ETA" in printed
+    assert "gen 5 (6 of 6)  GA best" in printed and "steps/s  ETA" in printed
+    # the first chunk's own time holds one-time costs: no ETA until a generation's time is measured
+    first = next(line for line in printed.splitlines() if line.startswith("gen 0 "))
+    assert "ETA" not in first and first.endswith("steps/s")
     assert "re-simulated alone; GA score" in printed and "does not reproduce" not in printed
     names = {p.name for p in out.iterdir()}
     assert {"config.toml", "history.csv", "champion.json", "summary.json", "fitness.png", "checkpoints"} <= names
@@ -237,11 +240,14 @@ def test_progress_bar_and_lines():
     p.message("note")
     p.close()
     text = buf.getvalue()
-    assert text.startswith("\r[##########..........] gen  4 ( 5 of 10)  best 1.5  mean 0.5") and "ETA 1m15s" in text
+    assert text.startswith("\r[##########..........] gen  4 ( 5 of 10)  GA best 1.5  mean 0.5") and "ETA 1m15s" in text
     assert "\nnote\n" in text
     buf = io.StringIO()
     Progress(3, stream=buf, live=False).generation(2, -float("inf"), float("nan"), 1.0, 10.0, 0.0)
-    assert buf.getvalue() == "gen 2 (3 of 3)  best -inf  mean nan  best ever 1  10 steps/s  ETA 0s\n"
+    assert buf.getvalue() == "gen 2 (3 of 3)  GA best -inf  mean nan  re-simulated best ever 1  10 steps/s  ETA 0s\n"
+    buf = io.StringIO()
+    Progress(3, stream=buf, live=False).generation(0, 1.0, 0.5, 1.0, 10.0, float("nan"))
+    assert buf.getvalue() == "gen 0 (1 of 3)  GA best 1  mean 0.5  re-simulated best ever 1  10 steps/s\n"
 
 
 # ---- champions that do not reproduce alone ----

@@ -8,6 +8,7 @@ records and state (`absorb`); everything a run writes is decided here, the same 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -94,6 +95,7 @@ class MemberRun:
         self.code = problem.code_digest()  # a resume refuses a checkpoint of other code
         self.last_saved = self.done if resume else -1
         self.summary: dict = {}
+        self._paced_from: tuple[float, int] | None = None  # (wall, generations done) after the first chunk
         self.started: list[GenerationSink] = []
 
     def begin(self) -> None:
@@ -152,8 +154,10 @@ class MemberRun:
         self.timing["run_s"] += dt
         now = self.wall()
         rows = self.history.extend(record, n * self.n_steps / dt, now - dt + dt * np.arange(1, n + 1) / n, rep)
-        t = self.timing
-        per_gen = (t["run_s"] + t["resim_s"]) / max(self.done - (self.resumed_from or 0), 1)
+        # the time left from the wall time per generation since this process's first chunk was absorbed:
+        # the first chunk's own time holds one-time costs (first runs, the logs' start), so no ETA before
+        paced = self._paced_from
+        per_gen = (now - paced[0]) / (self.done - paced[1]) if paced else math.nan
         for i, rec in enumerate(records(record, rows, decoded, resims)):
             g = int(rows["generation"][i])
             best, mean, ever = (float(rows[c][i]) for c in ("fitness_best", "fitness_mean", "best_ever"))
@@ -167,6 +171,8 @@ class MemberRun:
         every = settings.log.checkpoint_every
         if self.done == settings.generations or (every and self.done % every == 0):
             self.summary = self.save("complete" if self.done == settings.generations else "running")
+        if paced is None:
+            self._paced_from = (self.wall(), self.done)
 
     def _outputs(self, status: str) -> dict:
         return write_outputs(self.settings, self.problem, self.run_dir, self.history, self.timing, status, self.done,

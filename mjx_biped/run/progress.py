@@ -24,6 +24,11 @@ def number(x: float) -> str:
     return "-inf" if x == -math.inf else "nan" if math.isnan(x) else f"{x:.6g}"
 
 
+def eta(seconds: float) -> str:
+    """`  ETA 42s`, or nothing while the time left is unknown (NaN: no generation's time measured yet)."""
+    return f"  ETA {duration(seconds)}" if math.isfinite(seconds) else ""
+
+
 class Progress:
     """Writes progress to `stream`; `live` (default: stream is a TTY) redraws one bar line in place."""
 
@@ -47,14 +52,16 @@ class Progress:
 
     def generation(self, generation: int, best: float, mean: float, best_ever: float, steps_per_s: float, eta_s: float):
         """Generation `generation` (0-based, as in history.csv, the MCAP log and checkpoints) is done:
-        `gen 15 (16 of 16)`."""
+        `gen 15 (16 of 16)`. `best` and `mean` are the GA's scores of this generation, `best_ever` the
+        hall of fame's (champions re-simulated alone), so the two may differ in the last digits; no ETA
+        while `eta_s` is NaN (no generation's time measured yet)."""
         if self.quiet:
             return
         done = generation + 1
         w = len(str(self.total))
         text = (
-            f"gen {generation:>{w}} ({done:>{w}} of {self.total})  best {number(best)}  mean {number(mean)}  "
-            f"best ever {number(best_ever)}  {steps_per_s:.3g} steps/s  ETA {duration(eta_s)}"
+            f"gen {generation:>{w}} ({done:>{w}} of {self.total})  GA best {number(best)}  mean {number(mean)}  "
+            f"re-simulated best ever {number(best_ever)}  {steps_per_s:.3g} steps/s{eta(eta_s)}"
         )
         if not self.live:
             self._write(text)

@@ -6,7 +6,7 @@ import math
 import statistics
 from collections.abc import Sequence
 
-from mjx_biped.run.progress import Progress, duration, number
+from mjx_biped.run.progress import Progress, eta, number
 
 
 class SweepProgress:
@@ -40,8 +40,8 @@ class SweepProgress:
         w = len(str(self.total))
         self.display.message(
             f"group {self.group}/{self.groups} gen {generation:>{w}} ({generation + 1:>{w}} of {self.total})  "
-            f"best ever: top {number(max(ever))}  median {number(mid)}  {len(self.names)} members  "
-            f"{sps:.3g} steps/s  ETA {duration(eta_s)}"
+            f"re-simulated best ever: top {number(max(ever))}  median {number(mid)}  {len(self.names)} members  "
+            f"{sps:.3g} steps/s{eta(eta_s)}"
         )
 
     def message(self, text: str) -> None:
