@@ -35,7 +35,7 @@ from mjx_biped.provenance import code_digest
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import gait_metrics as gait
 from mjx_biped.sim import model
-from mjx_biped.tools import replay
+from mjx_biped.tools import replay, replay_summary
 
 RECORD_DT = 0.01
 GENE_NAMES = ("kp_ankle", "kp_knee", "kp_hip", "kd_ankle", "kd_knee", "kd_hip")
@@ -238,7 +238,7 @@ def test_log_says_whether_the_champion_reproduces_and_writes_the_runs_resimulati
 
 
 def replay_lines(log, g):
-    return replay.summary_lines(log, replay.replay(log, g))
+    return replay_summary.summary_lines(log, replay.replay(log, g))
 
 
 def test_every_message_matches_its_schema():

@@ -14,7 +14,7 @@ from mjx_biped.log import ChampionLogger, layout, read_log
 from mjx_biped.problem import spec_io
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.tools import native_compare as replay_native
-from mjx_biped.tools import replay
+from mjx_biped.tools import replay, replay_summary
 
 
 @pytest.fixture(scope="module")
@@ -49,9 +49,9 @@ def test_under_another_setting_replay_compares_within_tolerance_and_says_why(log
     now = provenance.bits(jax.devices("cpu")[0])
     assert r.why == [f"cpu_isa: AVX512 -> {now['cpu_isa']}", f"jax: 0.10.1 -> {now['jax']}"]
     assert [c.name for c in r.checks][:2] == ["fitness", "outcomes"]
-    lines = replay.summary_lines(other, r)
+    lines = replay_summary.summary_lines(other, r)
     assert any(ln.startswith("  compared within tolerance, not bit for bit: cpu_isa: AVX512 -> ") for ln in lines)
-    same = replay.summary_lines(log, replay.replay(log, 1))
+    same = replay_summary.summary_lines(log, replay.replay(log, 1))
     assert any(ln.startswith("  compared bit for bit: replayed under the log's own setting (cpu") for ln in same)
     # a log written before the setting was recorded: within tolerance, with that reason
     bare = dataclasses.replace(log, metadata={k: v for k, v in log.metadata.items() if not k.startswith("bits.")})
@@ -130,10 +130,16 @@ def test_native_window_ends_at_a_fall_or_a_contact_divergence():
 def test_replay_cli(log, capsys, tmp_path):
     assert main(["replay", str(shared_log().parent)]) == 0
     out = capsys.readouterr().out
-    assert "generation 2" in out and "check trajectory (bit-identical): ok" in out and "scenario 1:" in out
-    assert "check gait (bit-identical): ok: equal" in out
+    assert "generation 2" in out and "check trajectory (bit-identical): ok" in out and "scenario 1:" not in out
+    assert out.splitlines()[1].startswith("  verdict: ok: the replay matches the log (bit for bit, mjx)")
+    assert "check gait (bit-identical): ok: equal" in out and out.rstrip().endswith("gait: --details")
+    assert main(["replay", str(shared_log().parent), "--details"]) == 0
+    out = capsys.readouterr().out
+    assert "scenario 1:" in out
     gait = [line for line in out.splitlines() if line.startswith("    gait: ")]
     assert len(gait) == 2 and "0 steps, distance" in gait[0] and "torque peak ankle/knee/hip" in gait[0]
+    # a scenario that stands says so once: no "time to fall" of the episode's length beside it
+    assert "stands to the end" in out and "time to fall" not in out
     assert main(["replay", str(shared_log()), "--backend", "native", "--generation", "0"]) == 0
     assert "check qpos (within tolerance): ok" in capsys.readouterr().out
     assert main(["replay", str(shared_log()), "--generation", "9"]) == 2
@@ -156,6 +162,7 @@ def test_replay_cli_exits_1_on_a_mismatch(tmp_path, capsys):
     assert main(["replay", str(path)]) == 1
     captured = capsys.readouterr()
     assert "check fitness (bit-identical): FAILED" in captured.out
+    assert captured.out.splitlines()[1] == "  verdict: FAILED: fitness (the checks below)"
     assert "replay does not match the log (fitness)" in captured.err
 
 

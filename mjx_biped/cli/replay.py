@@ -26,6 +26,11 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument("--render", metavar="OUT", default=None, help="write a video of the replay (.gif or .mp4)")
     p.add_argument("--plot", metavar="OUT.png", default=None, help="plot joint angles and torques of the replay")
+    p.add_argument(
+        "--details",
+        action="store_true",
+        help="also print every scenario's outcome, steps, touchdowns and gait (default: a table by outcome)",
+    )
     p.add_argument("--scenario", type=int, default=0, help="scenario to render/plot (default 0)")
     p.add_argument("--fps", type=int, default=20, help="video frames per second (default 20)")
     p.add_argument(
@@ -45,6 +50,7 @@ def _fall(scenario: dict) -> float | None:
 def run(args: argparse.Namespace) -> int:
     from mjx_biped.log import read_log
     from mjx_biped.tools import plot, render, replay
+    from mjx_biped.tools.replay_summary import summary_lines
 
     if args.render is not None:
         render.check_output(args.render)  # fail before simulating: bad suffix, no ffmpeg for .mp4
@@ -52,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--plot: expected a .png path, got {args.plot!r}")
     log = read_log(args.log)
     result = replay.replay(log, args.generation, args.backend, args.allow_not_reproducing)
-    for line in replay.summary_lines(log, result):
+    for line in summary_lines(log, result, details=args.details):
         print(line)
     n = len(result.trajectories)
     if not 0 <= args.scenario < n:

@@ -305,15 +305,6 @@ def version_notes(log: RunLog) -> list[str]:
     return notes
 
 
-def gait_line(g: dict[str, float]) -> str:
-    """One scenario's gait metrics (`gait.gait_metrics`) as a summary line."""
-    t = lambda kind: "/".join(f"{g[f'torque_{kind}_{j}']:.4g}" for j in ("ankle", "knee", "hip"))  # noqa: E731
-    return (f"    gait: {g['steps']:.0f} steps, distance {g['distance']:.4g} m, speed {g['speed']:.4g} m/s, "
-            f"step length {g['step_length']:.4g} m, step period {g['step_period']:.4g} s, time to fall "
-            f"{g['time_to_fall']:.4g} s, cost of transport {g['cost_of_transport']:.4g}, torque peak "
-            f"ankle/knee/hip {t('peak')} N m, rms {t('rms')} N m")  # fmt: skip
-
-
 def logged_reproduces(summary: dict) -> bool:
     """Whether a generation's re-simulation reproduced the GA's score (as logged, or as
     `mjx_biped.problem.reproduce` judges the logged numbers in a log written before the check)."""
@@ -321,39 +312,3 @@ def logged_reproduces(summary: dict) -> bool:
         return bool(summary["reproduces"])
     ga, resim = number(summary["ga_fitness"], "summary.ga_fitness"), number(summary["fitness"], "summary.fitness")
     return reproduces(ga, resim)
-
-
-def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
-    """A human summary of a replay: fitness and terms, steps, falls, touchdowns, the checks."""
-    s = r.logged
-    have = sorted(log.generations)
-    lines = [f"{log.path}: generation {r.generation} ({len(have)} complete generations, {have[0]}..{have[-1]})"
-             + ("" if log.complete else "; the file was not closed: a run in progress or cut short")]  # fmt: skip
-    lines += [f"  note: {n}" for n in version_notes(log)]
-    lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
-                 f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
-    if not logged_reproduces(s):
-        lines.append(f"  note: the champion alone does not reproduce the GA's score (tolerance "
-                     f"{tolerance(number(s['ga_fitness'], 'summary.ga_fitness')):.3g}); its result is the "
-                     "re-simulation")  # fmt: skip
-    if r.terms:
-        lines.append("  terms: " + ", ".join(f"{k}={v:.6g}" for k, v in sorted(r.terms.items())))
-    steps = round(log.run["duration"] / log.run["timestep"])
-    lines.append(f"  episode: {steps} steps of {log.run['timestep']} s, {s['frames']} frames every {s['record_every']}")
-    for e, sc in enumerate(r.scenarios):
-        fell = "stands to the end" if sc["alive"] else f"falls at {sc['fall_time']:.3f} s"
-        extra = f", {sc['steps']} steps, touchdowns L/R {sc['touchdowns']}" if "steps" in sc else ""
-        lines.append(f"  scenario {e}: {fell}{extra}")
-        if "gait" in sc:
-            lines.append(gait_line(sc["gait"]))
-    kind = "bit-identical" if r.exact else "within tolerance"
-    if r.exact:
-        b = recorded_bits(log.metadata)
-        lines.append(f"  compared bit for bit: replayed under the log's own setting ({b['platform']}, XLA:CPU "
-                     f"{b['cpu_machine']} {b['cpu_isa']}, jax {b['jax']}, mujoco {b['mujoco']})")  # fmt: skip
-    else:
-        lines.append(f"  compared within tolerance, not bit for bit: {'; '.join(r.why)}")
-    for c in r.checks:
-        how = "mjx_biped.problem.reproduce" if c.name == "GA score" else kind
-        lines.append(f"  check {c.name} ({how}): {'ok' if c.ok else 'FAILED'}: {c.detail}")
-    return lines
