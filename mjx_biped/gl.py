@@ -6,7 +6,10 @@ would crash, even `--help`. `import_mujoco` imports it with rendering disabled i
 the backend cannot work, and keeps the reason in `PROBLEM` for the commands that render.
 
 `guard_imports` makes that happen whenever mujoco is first imported, by any module, without
-importing it now: `mjx-biped --help` loads neither MuJoCo nor JAX (seconds saved).
+importing it now: `mjx-biped --help` loads neither MuJoCo nor JAX (seconds saved). Once mujoco is
+in, its warnings (a diverging simulation's BADQACC, which the native peer reads from
+`MjData.warning` and counts as a fall) go to stderr, each kind once, instead of to stdout and to a
+MUJOCO_LOG.TXT in the current directory (`warn_once`).
 """
 
 from __future__ import annotations
@@ -56,6 +59,26 @@ def _mujoco_gl() -> Iterator[None]:
     finally:
         if saved is not None:
             os.environ["MUJOCO_GL"] = saved
+
+
+_WARNED: set[str] = set()  # the kinds of MuJoCo warning already printed (their text before " Time = ")
+
+
+def warn_once(message: str) -> None:
+    """MuJoCo's warning handler (`mujoco.set_mju_user_warning`): each kind of warning once on stderr,
+    never MuJoCo's default (stdout, and MUJOCO_LOG.TXT in the current directory). Called from
+    MuJoCo's threads too (the bindings take the GIL)."""
+    kind = message.split(" Time = ")[0].strip()
+    if kind not in _WARNED:
+        _WARNED.add(kind)
+        print(f"mujoco warning (further ones of this kind not shown): {message.strip()}", file=sys.stderr)
+
+
+def _after_mujoco() -> None:
+    import mujoco
+
+    if mujoco.get_mju_user_warning() is None:  # a handler of the user's stays
+        mujoco.set_mju_user_warning(warn_once)
 
 
 @contextlib.contextmanager
@@ -114,7 +137,7 @@ class _ImportGuard(importlib.abc.MetaPathFinder):
         others = (f for f in sys.meta_path if f is not self and hasattr(f, "find_spec"))
         spec = next((s for s in (f.find_spec(name, path, target) for f in others) if s is not None), None)
         if spec is not None and spec.loader is not None:
-            spec.loader = _GuardedLoader(spec.loader, around, _after_mjx if name == "mujoco.mjx" else None)
+            spec.loader = _GuardedLoader(spec.loader, around, _after_mjx if name == "mujoco.mjx" else _after_mujoco)
         return spec
 
 
@@ -124,6 +147,8 @@ def guard_imports(after_mjx: Callable[[], None]) -> None:
     if after_mjx not in _AFTER_MJX:
         _AFTER_MJX.append(after_mjx)
     _install()
+    if "mujoco" in sys.modules:
+        _after_mujoco()
     if "mujoco.mjx" in sys.modules:
         after_mjx()
 

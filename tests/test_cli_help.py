@@ -1,5 +1,6 @@
 """`--help` is quick: no subcommand's help imports JAX or MuJoCo; importing the package arranges
-(without importing them) what must happen when mujoco is first imported."""
+(without importing them) what must happen when mujoco is first imported: the MUJOCO_GL check,
+MJX's unrolled Cholesky, and MuJoCo's warnings on stderr, never in a MUJOCO_LOG.TXT."""
 
 import json
 import os
@@ -64,3 +65,28 @@ def test_mujoco_imported_later_is_still_guarded():
     assert gl_env == "no-such-gl"
     assert cho == "mjx_biped.sim.small_linalg"
     assert loader != "_GuardedLoader"
+
+
+DIVERGE = """
+import numpy as np
+from mjx_biped.sim import controllers as ctl, disturbance, model, native
+from mjx_biped.sim.episode import EpisodeConfig, broadcast
+bcfg = model.BipedConfig(motor_limit=float("inf"))  # unlimited motors and huge gains: BADQACC
+c, p = broadcast(ctl.stack([ctl.pd(1e9, 1e7)] * 3), disturbance.impulse_sweep([20.0] * 3, start=0.05))
+off = dict(min_hip_height=-np.inf, max_hip_height=np.inf, max_pitch=np.inf, min_body_height=-np.inf,
+           max_flight_time=np.inf)
+r = native.rollout(model.native_model(bcfg), bcfg, c, p, EpisodeConfig(duration=0.1, **off), nthread=2)
+print("diverged", r.diverged.tolist())
+"""
+
+
+def test_a_diverging_native_run_leaves_no_mujoco_log_in_the_current_directory(tmp_path):
+    """Native MuJoCo writes MUJOCO_LOG.TXT into the current directory on a warning (and prints it on
+    stdout) unless a handler is installed: the package installs one, each kind once on stderr."""
+    done = subprocess.run([sys.executable, "-c", DIVERGE], capture_output=True, text=True, timeout=300, cwd=tmp_path,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})  # fmt: skip
+    assert done.returncode == 0, done.stderr[-800:]
+    assert done.stdout.strip() == "diverged [True, True, True]"  # stdout: no MuJoCo warning
+    assert list(tmp_path.iterdir()) == []
+    warned = [line for line in done.stderr.splitlines() if line.startswith("mujoco warning")]
+    assert any("QACC" in line for line in warned) and len(warned) == len(set(w.split(" Time")[0] for w in warned))

@@ -95,6 +95,9 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     progress = Progress(exp.generations, quiet=args.quiet)
     if args.scene_scenarios < 0:
         raise ConfigError(f"--scene-scenarios: must be >= 0, got {args.scene_scenarios}")
+    if args.resume and not Path(out).exists():
+        raise ConfigError(f"--resume: {out} does not exist, so there is no run to continue; start it with: "
+                          f"{command(args, resume=False)}")  # fmt: skip
     run_dir = RunDir(out)
     if not (args.resume or args.overwrite) and run_dir.holds_run():
         if run_dir.finished(settings.toml, problem.code_digest()):
@@ -144,8 +147,20 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
         if bad:
             print(f"{len(bad)} generation(s) whose champion did not reproduce alone: {_span(bad)} "
                   "(history.csv: reproduces)")  # fmt: skip
-        print(
-            f"{s['generations_done']} generations in {duration(s['wall_s'])} (compile {duration(s['compile_s'])}, "
-            f"{s['steps_per_s_mean']:.3g} steps/s); wrote {result.out_dir}"
-        )
+        print(f"{ran_line(result)}; wrote {result.out_dir}")
     return 0
+
+
+def ran_line(result) -> str:
+    """What ran in this process, and in how long: after a resume, its generations, not the run's."""
+    s = result.summary
+    whole = f"{s['generations_done']} generations in {duration(s['wall_s'])}"
+    sps = list(result.history.columns.get("steps_per_s", ()))[len(result.history) - result.ran :]
+    speed = f"compile {duration(s['compile_s'])}, {sum(sps) / len(sps) if sps else math.nan:.3g} steps/s"
+    start = s.get("resumed_from")
+    if start is None:
+        return f"{whole} ({speed})"
+    if not result.ran:
+        return f"resumed at generation {start}: nothing left to run; the run: {whole}"
+    return (f"resumed at generation {start}: {result.ran} generations ({start}..{start + result.ran - 1}) in "
+            f"{duration(result.ran_s)} in this process ({speed}); the run: {whole}")  # fmt: skip

@@ -38,6 +38,8 @@ class RunResult:
     history: History
     champion: dict  # what champion.json holds
     summary: dict  # what summary.json holds
+    ran: int = 0  # generations run in this process (fewer than the run's after a resume)
+    ran_s: float = 0.0  # this process's wall time for them, from its start (compiles included)
 
 
 class MemberRun:
@@ -216,7 +218,8 @@ class MemberRun:
         if note:
             self.progress.message(note)
         return RunResult(self.run_dir.path, self.state, self.history,
-                         champion_doc(self.settings, self.problem, self.history), self.summary)  # fmt: skip
+                         champion_doc(self.settings, self.problem, self.history), self.summary,
+                         self.done - (self.resumed_from or 0), time.perf_counter() - self.t_start)  # fmt: skip
 
 
 def _not_reproduced(g: int, ga: float, resim: float) -> str:
