@@ -292,6 +292,9 @@ def test_groups_run_one_after_another_and_the_report_lists_all(swept):
     assert [line.split()[0:4] for _, line in gen_lines] == [["group", f"{g}/2", "gen", str(n)] for g in (1, 2)
                                                             for n in range(3)]  # fmt: skip
     assert all(i < starts[1] for i, line in gen_lines if line.startswith("group 1/2"))  # group 1 done first
+    # each group's first line has no ETA (no generation's time measured yet), later ones do
+    etas = [("ETA" in line) for _, line in gen_lines]
+    assert etas == [False, True, True] * 2 and all(" re-simulated best ever: top " in x for _, x in gen_lines)
     for name in GROUPS[1]:
         assert result.results[name].state.ga.pool.genomes.shape == (8, 6)
     rows = report.rows(sweep)
