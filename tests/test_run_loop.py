@@ -206,7 +206,8 @@ def test_cli_writes_the_run_and_never_replaces_it(toy_file, tmp_path, capsys):
     assert "--resume: the experiment differs" in capsys.readouterr().err
     assert main(["evolve", str(toy_file), "--out", str(out), "--quiet", "--overwrite"]) == 0
     assert (out / "history.csv").read_text() != before["history.csv"].decode()  # rewritten (wall times)
-    # --resume where nothing was saved yet starts afresh, and says so
+    # --resume where nothing was saved yet (a folder left before a first generation) starts afresh, and says so
+    (tmp_path / "none").mkdir()
     assert main(["evolve", str(toy_file), "--out", str(tmp_path / "none"), "--resume"]) == 0
     assert "holds no checkpoint" in "".join(capsys.readouterr()) and (tmp_path / "none" / "summary.json").is_file()
 
