@@ -16,6 +16,7 @@ from mjx_biped.run.progress import Progress, duration
 if TYPE_CHECKING:  # imported in `run`: `--help` imports neither JAX nor MuJoCo
     from mjx_biped.problem.champion import GenerationSink
     from mjx_biped.run.folder import RunDir
+    from mjx_biped.run.member import RunResult
 
 DEFAULT_ROOT = "results/runs"
 
@@ -151,7 +152,7 @@ def run(args: argparse.Namespace, sinks: Sequence[GenerationSink] = ()) -> int:
     return 0
 
 
-def ran_line(result) -> str:
+def ran_line(result: RunResult) -> str:
     """What ran in this process, and in how long: after a resume, its generations, not the run's."""
     s = result.summary
     whole = f"{s['generations_done']} generations in {duration(s['wall_s'])}"
