@@ -1,8 +1,11 @@
-"""Perturbed starts (`sim.perturb`) and the robustness report (`mjx-biped robust`) on a committed log."""
+"""Perturbed starts (`sim.perturb`) and the robustness report (`mjx-biped robust`) on a committed log (a
+temporary copy where it is recorded in the log: `log.annotate`)."""
 
 from __future__ import annotations
 
+import io
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +14,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from mjx_biped.cli.main import main
-from mjx_biped.errors import ConfigError
+from mjx_biped.errors import ConfigError, LogError
+from mjx_biped.log import annotate, layout
+from mjx_biped.log import mcap_records as mr
 from mjx_biped.log.reader import read_log
 from mjx_biped.sim import perturb
 from mjx_biped.tools import robustness
@@ -47,10 +52,123 @@ def test_the_report_runs_both_simulators_from_the_same_seeded_starts(tmp_path, c
         a = rep[name]["all"]
         assert 0.0 <= a["stands"] <= 1.0 and a["steps"]["min"] <= a["steps"]["median"] <= a["steps"]["max"]
         assert rep[name]["per_scenario"][0] == a  # one scenario: the same numbers
-    out = tmp_path / "r.json"
-    assert main(["robust", str(FLIPPER), "--starts", "3", "--seed", "7", "--no-native", "--out", str(out)]) == 0
-    again = json.loads(out.read_text())
+    run = tmp_path / "run"
+    run.mkdir()
+    path = shutil.copy(FLIPPER, run / layout.LOG_NAME)
+    assert main(["robust", str(run), "--starts", "3", "--seed", "7", "--no-native"]) == 0
+    again = json.loads((run / "robustness.json").read_text())
     assert again["mjx"] == rep["mjx"] and "native" not in again  # seeded: the same draws, the same episodes
     assert "mjx all" in capsys.readouterr().out
+    # recorded in the log: what robustness.json holds; the rest of the log as it was, message for message
+    new, old = read_log(path), read_log(FLIPPER)
+    assert new.robustness == again and old.robustness is None
+    _same_log(old, new)
+    # a second run replaces the record (one attachment, the new report), as it replaces robustness.json
+    assert main(["robust", str(path), "--starts", "2", "--seed", "8", "--no-native"]) == 0
+    third = json.loads((run / "robustness.json").read_text())
+    assert read_log(path).robustness == third and (third["starts"], third["seed"]) == (2, 8)
+    assert _attachment_names(path) == [*layout.ATTACHMENTS, layout.ROBUSTNESS]
+    _same_log(old, read_log(path))
+    assert sorted(p.name for p in run.iterdir()) == [layout.LOG_NAME, "robustness.json"]  # no temp file left
+    # --no-log and --out: the log untouched
+    before = path.read_bytes()
+    assert (
+        main(["robust", str(path), "--starts", "1", "--no-native", "--no-log", "--out", str(tmp_path / "o.json")]) == 0
+    )
+    assert path.read_bytes() == before
     assert main(["robust", str(FLIPPER), "--starts", "0", "--out", str(tmp_path / "no.json")]) == 2
     assert not (tmp_path / "no.json").exists()
+
+
+def _same_log(old, new) -> None:
+    assert (new.run, new.metadata, new.mjcf, new.config_toml, new.spec_json, new.complete, new.damage) == (
+        old.run, old.metadata, old.mjcf, old.config_toml, old.spec_json, True, [])  # fmt: skip
+    assert sorted(new.generations) == sorted(old.generations)
+    for g in old.generations:
+        assert new.raw_messages(g) == old.raw_messages(g) and new.get(g).summary == old.get(g).summary
+
+
+def _attachment_names(path: Path) -> list[str]:
+    out = []
+    for r in mr.frames(path.read_bytes(), len(mr.MAGIC)):
+        if r.op == mr.DATA_END:
+            return out
+        if r.op == mr.ATTACHMENT:
+            out.append(mr.attachment(r)[0])
+    raise AssertionError("no data end")
+
+
+REPORT = json.loads((FLIPPER.parent / "robustness.json").read_text())  # the committed report of that log
+
+
+def test_an_interrupted_record_leaves_the_log_as_it_was(tmp_path, monkeypatch):
+    path = shutil.copy(FLIPPER, tmp_path / layout.LOG_NAME)
+    before = path.read_bytes()
+    calls = []
+
+    def crash(*a, **k):
+        calls.append(1)
+        if len(calls) == 200:  # mid-write: some chunks written, not all
+            raise OSError("disk full")
+        return real(*a, **k)
+
+    real = annotate.Writer.add_message
+    monkeypatch.setattr(annotate.Writer, "add_message", crash)
+    with pytest.raises(OSError, match="disk full"):
+        annotate.record_robustness(read_log(path), REPORT)
+    assert path.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == [layout.LOG_NAME]
+    monkeypatch.undo()
+    # a rewrite that would not read back the same is not put in place either
+    monkeypatch.setattr(annotate, "_check", lambda *a: (_ for _ in ()).throw(LogError("differs")))
+    with pytest.raises(LogError, match="differs"):
+        annotate.record_robustness(read_log(path), REPORT)
+    assert path.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == [layout.LOG_NAME]
+
+
+def test_a_log_not_closed_is_not_rewritten(tmp_path, capsys):
+    path = tmp_path / layout.LOG_NAME
+    data = FLIPPER.read_bytes()
+    cut = next(r.offset for r in mr.frames(data, len(mr.MAGIC)) if r.op == mr.DATA_END)
+    path.write_bytes(data[:cut])  # as a crash (or a run still writing) leaves it
+    log = read_log(path)
+    assert "not closed" in annotate.why_not(log)
+    with pytest.raises(LogError, match="not closed"):
+        annotate.record_robustness(log, REPORT)
+    assert path.read_bytes() == data[:cut]
+
+
+def _recorded(path: Path, report: bytes) -> Path:
+    """The flipper's log at `path` with `report` as its robustness attachment, unchecked."""
+    buf = io.BytesIO()
+    w = annotate.Writer(buf, chunk_size=1 << 30, compression=annotate.CompressionType.ZSTD)
+    annotate._copy(read_log(FLIPPER), w, report)
+    w.finish()
+    path.write_bytes(buf.getvalue())
+    return path
+
+
+@pytest.mark.parametrize(
+    "damage, match",
+    [
+        ("flip", "attachment 'robustness.json' fails its CRC"),
+        ("json", "attachment robustness.json: not valid JSON"),
+        ("shape", "attachment robustness.json: not a robustness report"),
+        ("generation", "attachment robustness.json: about generation 99"),
+    ],
+)
+def test_a_damaged_robustness_record_is_a_one_line_log_error(tmp_path, damage, match):
+    good = annotate.robust_record.encode(REPORT)
+    bad = {
+        "flip": good.replace(b'"starts"', b'"stArts"'),
+        "json": good[:-3],
+        "shape": json.dumps({**REPORT, "starts": "many"}).encode(),
+        "generation": json.dumps({**REPORT, "generation": 99}).encode(),
+    }[damage]
+    path = _recorded(tmp_path / layout.LOG_NAME, good if damage == "flip" else bad)
+    if damage == "flip":  # a byte changed on disk, under the attachment's CRC
+        path.write_bytes(path.read_bytes().replace(good, bad))
+    else:
+        assert read_log(_recorded(tmp_path / "good.mcap", good)).robustness == REPORT
+    with pytest.raises(LogError, match=match) as e:
+        read_log(path)
+    assert str(e.value).startswith(f"{path}: ") and "\n" not in str(e.value)

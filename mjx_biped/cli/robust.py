@@ -1,6 +1,8 @@
 """`mjx-biped robust RUN`: a logged champion from N perturbed starts, in MJX and native MuJoCo.
 
-Writes the report to RUN/robustness.json (or --out) and prints its table. Exit 2 on a missing or
+Writes the report to RUN/robustness.json (or --out), records it in the log (attachment
+robustness.json, replacing an earlier one; `log.annotate`: the log is rewritten atomically, a log
+not closed is left alone with a note) unless --no-log, and prints its table. Exit 2 on a missing or
 damaged log or bad options.
 """
 
@@ -9,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 from pathlib import Path
 
 from mjx_biped.errors import ConfigError
@@ -29,11 +32,12 @@ def add_parser(subparsers, name: str) -> argparse.ArgumentParser:
                    help="count steps by the walking rule (no hops, held 0.3 s) or by the log's own rule")  # fmt: skip
     p.add_argument("--no-native", action="store_true", help="MJX only")
     p.add_argument("--out", default=None, help="report JSON (default: robustness.json beside the log)")
+    p.add_argument("--no-log", action="store_true", help="do not record the report in the log")
     return p
 
 
 def run(args: argparse.Namespace) -> int:
-    from mjx_biped.log import read_log
+    from mjx_biped.log import annotate, read_log
     from mjx_biped.sim import perturb
     from mjx_biped.tools import robustness
 
@@ -49,4 +53,10 @@ def run(args: argparse.Namespace) -> int:
     tmp.write_text(json.dumps(rep, indent=1) + "\n")
     os.replace(tmp, out)  # whole or not at all
     print(f"wrote {out}")
+    if not args.no_log:
+        why = annotate.why_not(log)
+        if why:
+            print(f"note: not recorded in {log.path}: {why}", file=sys.stderr)
+        else:
+            print(f"recorded in {annotate.record_robustness(log, rep)} (attachment robustness.json)")
     return 0

@@ -1,7 +1,8 @@
 """The layout of a champions log: file name, attachments, topics, schemas, the time base.
 
 A log is one MCAP file. Its header is followed by three attachments (the MJCF, the
-resolved experiment TOML, the RunSpec JSON), a `run` metadata record and a first chunk
+resolved experiment TOML, the RunSpec JSON), optionally a fourth (`ROBUSTNESS`: the champion's
+robustness report, put there by `mjx-biped robust`, `annotate`), a `run` metadata record and a first chunk
 holding every schema and channel and the `/run` message; then each generation is
 written as its own chunk(s), ending with a `/generation_end` marker, and fsynced.
 Every message is JSON (`message_encoding="json"`) with a JSON Schema
@@ -33,6 +34,7 @@ MJCF = "model.xml"
 CONFIG_TOML = "experiment.toml"
 SPEC = "run_spec.json"
 ATTACHMENTS = {MJCF: "application/xml", CONFIG_TOML: "application/toml", SPEC: "application/json"}
+ROBUSTNESS = "robustness.json"  # optional: `robust_record`, written by `annotate.record_robustness`
 METADATA = "run"
 FORMAT = "mjx-biped/log/2"
 LEGACY_FORMAT = "mjx-biped/log/1"

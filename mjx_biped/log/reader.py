@@ -10,7 +10,8 @@ first generation is a LogError.
 Messages are checked against the vendored schemas of the log's format (metadata
 `log_format`; `layout.LEGACY_FORMAT` when absent) and `/champion`, `/fitness`, `/summary`
 are decoded to their logical form (`wire.decode`): the same values whichever format wrote
-them. A message's generation is (log time - `/run.start_time_ns`) // `generation_span_ns`.
+them. A message's generation is (log time - `/run.start_time_ns`) // `generation_span_ns`. An
+optional `robustness.json` attachment (`robust_record`) becomes `RunLog.robustness`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mjx_biped.errors import LogError
-from mjx_biped.log import layout, wire
+from mjx_biped.log import layout, robust_record, wire
 from mjx_biped.log import mcap_records as mr
 from mjx_biped.log.runlog import GenerationLog, RunLog, parse_json
 from mjx_biped.log.schema_check import errors as schema_errors
@@ -203,6 +204,9 @@ def read_log(path: str | Path) -> RunLog:
     spec_json = parse_json(rd.attachments[layout.SPEC], f"{p}: attachment {layout.SPEC}")
     if not isinstance(spec_json, dict):
         raise LogError(f"{p}: attachment {layout.SPEC} is not a JSON object")
+    robustness = rd.attachments.get(layout.ROBUSTNESS)
+    if robustness is not None:
+        robustness = robust_record.decode(robustness, str(p), rd.generations)
     return RunLog(
         path=p,
         library=rd.library or "",
@@ -217,4 +221,5 @@ def read_log(path: str | Path) -> RunLog:
         format=rd.format,
         _data=data,
         _topics=rd.topics,
+        robustness=robustness,
     )

@@ -45,6 +45,7 @@ class RunLog:
     format: str  # layout.FORMAT, or LEGACY_FORMAT for a log written before it
     _data: bytes = dataclasses.field(repr=False)
     _topics: dict[int, tuple[str, str]] = dataclasses.field(repr=False)  # channel -> (topic, schema)
+    robustness: dict | None = None  # the report `mjx-biped robust` recorded (`robust_record`); None: none
 
     @property
     def start_time_ns(self) -> int:

@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from mjx_biped.errors import BipedError, LogError
+from mjx_biped.log import robust_record
 from mjx_biped.log.frames import TRAJECTORY_FIELDS, gait_dict
 from mjx_biped.log.reader import RunLog
 from mjx_biped.problem import evaluate
@@ -337,6 +338,8 @@ def summary_lines(log: RunLog, r: ReplayResult) -> list[str]:
     lines = [f"{log.path}: generation {r.generation} ({len(have)} complete generations, {have[0]}..{have[-1]})"
              + ("" if log.complete else "; the file was not closed: a run in progress or cut short")]  # fmt: skip
     lines += [f"  note: {n}" for n in version_notes(log)]
+    if log.robustness is not None:
+        lines.append(robust_record.summary_line(log.robustness))
     lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
                  f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
     if not logged_reproduces(s):
