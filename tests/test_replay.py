@@ -1,16 +1,19 @@
 """Replay from the log alone: bit-identical on MJX (CPU), within tolerance on native MuJoCo."""
 
 import dataclasses
+import shutil
+from pathlib import Path
 
 import jax
 import numpy as np
 import pytest
+from mcap.reader import make_reader
 from test_log import GAINS, shared_log, write_log
 
 from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import LogError
-from mjx_biped.log import ChampionLogger, layout, read_log
+from mjx_biped.log import ChampionLogger, annotate, layout, read_log
 from mjx_biped.problem import spec_io
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.tools import native_compare as replay_native
@@ -140,6 +143,33 @@ def test_replay_cli(log, capsys, tmp_path):
     assert "generation 9 is not complete" in capsys.readouterr().err
     assert main(["replay", str(shared_log()), "--plot", str(tmp_path / "j.png")]) == 0
     assert (tmp_path / "j.png").stat().st_size > 10_000
+
+
+def _report(log) -> dict:
+    """A robustness report of the shape `robust` writes (its numbers made up: no simulation here)."""
+    spread = {"median": 1.0, "min": 0.0, "max": 2.0}
+    one = {"steps": spread, "distance": spread, "speed": spread, "stands": 0.5, "fall_time": None}
+    n = log.run["scenarios"]
+    return {"generation": log.last(), "starts": 4, "seed": 3, "noise": {"angles": 0.01}, "steps_rule": "walking",
+            "start": "exact", "scenarios": n, "duration": log.run["duration"], "logged_steps": [0] * n,
+            "mjx": {"all": one, "per_scenario": [one] * n}}  # fmt: skip
+
+
+def test_a_log_with_its_robustness_report_replays_as_before(tmp_path, capsys):
+    """`robust`'s rewrite (`log.annotate`) keeps every message: replay still passes bit for bit."""
+    path = Path(shutil.copy(shared_log(), tmp_path / layout.LOG_NAME))
+    rep = _report(read_log(path))
+    annotate.record_robustness(read_log(path), rep)
+    assert read_log(path).robustness == rep and read_log(shared_log()).robustness is None
+    assert main(["replay", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "check trajectory (bit-identical): ok" in out and "check GA score" in out
+    line = next(x for x in out.splitlines() if "robustness (recorded by `robust`)" in x)
+    assert "generation 2, 4 perturbed starts (seed 3)" in line and "mjx stands 50%, steps 1 [0-2]" in line
+    with open(path, "rb") as f:  # the official reader: a summary, the four attachments
+        reader = make_reader(f)
+        assert reader.get_summary().statistics.message_count == len(list(reader.iter_messages()))
+        assert [a.name for a in reader.iter_attachments()] == [*layout.ATTACHMENTS, layout.ROBUSTNESS]
 
 
 class _WrongLogger(ChampionLogger):
