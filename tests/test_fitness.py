@@ -210,8 +210,11 @@ def test_walking_gait_ranks_a_walk_over_a_hop_and_a_lunge_at_the_same_speed(metr
     one = jax.tree_util.tree_map(lambda a: a[i : i + 1], metrics)
     d = CFG.target_speed * CFG.duration
     at = lambda cot, flight: one.replace(  # noqa: E731
-        com=one.com0 + jnp.array([d, 0.0]), steps=jnp.full((1,), 2, jnp.int32),
-        work=jnp.full((1,), cot * TOTAL_MASS * GRAVITY * d), flight_time=jnp.full((1,), flight * CFG.duration))  # fmt: skip
+        com=one.com0 + jnp.array([d, 0.0]),
+        steps=jnp.full((1,), 2, jnp.int32),
+        work=jnp.full((1,), cot * TOTAL_MASS * GRAVITY * d),
+        flight_time=jnp.full((1,), flight * CFG.duration),
+    )
     walk, lunge, hop = at(0.5, 0.0), at(1.78, 0.13), at(0.5, 0.30)
     g = {k: float(scores("walking_gait", m)[0][0]) for k, m in (("walk", walk), ("lunge", lunge), ("hop", hop))}
     assert g["walk"] - g["lunge"] > 0.5 and g["walk"] - g["hop"] > 0.5, g

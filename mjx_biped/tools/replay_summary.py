@@ -4,6 +4,7 @@ scenarios does not bury its verdict under 82 blocks."""
 
 from __future__ import annotations
 
+from mjx_biped.log import robust_record
 from mjx_biped.log.reader import RunLog
 from mjx_biped.problem.reproduce import tolerance
 from mjx_biped.problem.spec_io import number
@@ -92,6 +93,8 @@ def summary_lines(log: RunLog, r: ReplayResult, details: bool = False) -> list[s
              + ("" if log.complete else "; the file was not closed: a run in progress or cut short")]  # fmt: skip
     lines.append(verdict(r))
     lines += [f"  note: {n}" for n in version_notes(log)]
+    if log.robustness is not None:
+        lines.append(robust_record.summary_line(log.robustness))
     lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
                  f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
     if not logged_reproduces(s):
