@@ -4,7 +4,7 @@
 #   python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --upgrade --target /tmp/site \
 #     .whl_slim/*.whl && export PYTHONPATH=/tmp/site:$PWD && bash experiments/campaign.sh 540
 # It unpacks results/campaign/state, measures the figures not yet measured on this code, advances the
-# sweeps of experiments/campaign.toml until BOX_SECONDS nearly end, and packs the state and the
+# sweeps of experiments/campaign/plan.toml until BOX_SECONDS nearly end, and packs the state and the
 # progress file into $OUT (ingest them here: experiments/campaign_ingest.sh DIR). FRESH=1: the first piece.
 set -uo pipefail
 BOX=${1:?usage: experiments/campaign.sh BOX_SECONDS}

@@ -16,13 +16,14 @@ import pytest
 from mjx_biped.problem.history import TIMING
 from mjx_biped.tools.campaign import cli, pack
 
-GENERATIONS = 1500
-TOY = f"""
+GENERATIONS = 10**7  # more than any box runs: the first piece always stops it mid-run
+MORE = 30  # generations the second piece runs past where the first stopped
+TOY = """
 problem = "toy"
 [run]
 name = "toy"
 seed = 0
-generations = {GENERATIONS}
+generations = {generations}
 population = 16
 [toy]
 genes = 3
@@ -61,7 +62,7 @@ estimate_s = 100000
 
 @pytest.fixture
 def campaign(tmp_path: Path) -> Path:
-    (tmp_path / "toy.toml").write_text(TOY)
+    (tmp_path / "toy.toml").write_text(TOY.format(generations=GENERATIONS))
     (tmp_path / "sweep.toml").write_text('base = "toy.toml"\nseeds = [0, 1]\n')
     (tmp_path / "campaign.toml").write_text(PLAN)
     return tmp_path
@@ -79,7 +80,7 @@ def _history(path: Path) -> list[dict]:
 
 def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninterrupted_run(campaign, capsys):
     root = campaign
-    assert _piece(root, 45, "out1", "--fresh") == 0
+    assert _piece(root, 60, "out1", "--fresh") == 0
     out1 = root / "out1"
     pack.check_limits(out1)
     assert sorted(p.name for p in out1.iterdir()) == ["figures.json", "piece.log", "progress.json", "progress.md",
@@ -92,12 +93,16 @@ def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninter
     assert json.loads((out1 / "figures.json").read_text())["fake"]["result"]["figures"]["fake"]["value"] == 1.5
     assert "| fake | measured | 1.5 | 2 | False |" in (out1 / "progress.md").read_text()
     assert cli.main(["--state", str(root / "state"), "ingest", str(out1)]) == 0
+    # the run continues to a total the second piece can finish whatever this machine's speed (a run's
+    # generations are not in its fingerprint: a resume may change them)
+    total = toy["generations_done"] + MORE
+    (root / "toy.toml").write_text(TOY.format(generations=total))
 
     assert _piece(root, 240, "out2") == 0  # from the ingested state
     rep2 = json.loads((root / "out2" / "progress.json").read_text())
     assert rep2["sweeps"]["toy"]["status"] == "complete" and rep2["finished"] is False  # too_long is left
     first, second = rep2["pieces"]
-    assert second["sweeps"]["toy"] == [toy["generations_done"], GENERATIONS] and second["figures"] == []
+    assert second["sweeps"]["toy"] == [toy["generations_done"], total] and second["figures"] == []
     assert cli.main(["--state", str(root / "state"), "ingest", str(root / "out2")]) == 0
     done = root / "unpacked"
     assert cli.main(["--state", str(root / "state"), "unpack", str(done)]) == 0

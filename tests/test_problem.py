@@ -20,12 +20,15 @@ def test_biped_evaluation_shapes_are_the_evaluations(name):
     exp = experiment.load(str(Path(__file__).parent.parent / "experiments" / name))
     problem = exp.problem()
     context = problem.context()
-    traced = jax.eval_shape(problem.evaluate, context, jax.ShapeDtypeStruct((5, problem.size), jnp.float32))
+    key = (jax.random.PRNGKey(0),) if problem.draws_per_generation else ()  # fresh starts are drawn from it
+    traced = jax.eval_shape(problem.evaluate, context, jax.ShapeDtypeStruct((5, problem.size), jnp.float32), *key)
     one = jax.tree_util.tree_map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype), traced[1:])
     cheap = problem.evaluation_shapes(context)
     assert jax.tree_util.tree_structure(cheap) == jax.tree_util.tree_structure(one)
     assert jax.tree_util.tree_leaves(cheap) == jax.tree_util.tree_leaves(one)
-    assert problem.steps_per_genome == exp.scenarios.force.shape[0] * exp.objective.episode.n_steps(exp.biped.timestep)
+    episodes = exp.scenarios.force.shape[0] * (1 if exp.starts is None else exp.starts.count)
+    assert problem.steps_per_genome == episodes * exp.objective.episode.n_steps(exp.biped.timestep)
+    assert one[1].alive.shape == (episodes,)  # metrics: every scenario from every start
 
 
 @pytest.mark.parametrize("function", ["sphere", "rastrigin"])

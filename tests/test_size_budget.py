@@ -1,5 +1,5 @@
 """The device machine receives the tracked tree plus the slim wheels, 64 MiB in all (issue 22): they
-must stay under 60 MiB with room for the campaign's packed state (experiments/campaign.toml's
+must stay under 60 MiB with room for the campaign's packed state (experiments/campaign/plan.toml's
 state_budget_mib, docs/campaign.md). The wheels are .whl_slim where it exists, else the sizes
 experiments/slim_wheels.sh recorded in experiments/wheels_slim.json."""
 
@@ -37,7 +37,7 @@ def _wheels() -> int:
 
 def test_the_tree_the_wheels_and_the_campaign_state_fit_the_device():
     tracked, wheels = sum(_tracked().values()), _wheels()
-    budget = plan.load(ROOT / "experiments" / "campaign.toml").state_budget_mib * 2**20
+    budget = plan.load(ROOT / "experiments" / "campaign" / "plan.toml").state_budget_mib * 2**20
     total = tracked + wheels + budget
     assert total <= LIMIT, (
         f"tracked {tracked / 2**20:.2f} MiB + wheels {wheels / 2**20:.2f} MiB + campaign state budget "

@@ -5,5 +5,5 @@ A piece (`piece.run`, `experiments/campaign.sh BOX_SECONDS`) unpacks the committ
 code (`figures`), advances the study's sweeps until its box nearly ends (SIGINT: each sweep
 checkpoints and exits), packs the state again into what a device machine hands back and writes
 the progress file (`progress`). `ingest` puts what came back into `results/campaign/`.
-The plan (sweeps, scale, figures, budgets) is a TOML file: experiments/campaign.toml.
+The plan (sweeps, scale, figures, budgets) is a TOML file: experiments/campaign/plan.toml.
 """

@@ -56,7 +56,7 @@ def ingest(src: Path, state: Path) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m mjx_biped.tools.campaign", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
-    ap.add_argument("--plan", type=Path, default=REPO / "experiments" / "campaign.toml")
+    ap.add_argument("--plan", type=Path, default=REPO / "experiments" / "campaign" / "plan.toml")
     ap.add_argument("--state", type=Path, default=REPO / "results" / "campaign", help="the committed state")
     sub = ap.add_subparsers(dest="command", required=True)
     p = sub.add_parser("piece", help="one piece of device time")

@@ -1,4 +1,4 @@
-"""A campaign's plan (experiments/campaign.toml): its sweeps, the scale, the figures, the budgets.
+"""A campaign's plan (experiments/campaign/plan.toml): its sweeps, the scale, the figures, the budgets.
 
 [campaign]  name, jobs (sweeps at once), min_start_s (a sweep starts only with this much box
             left), grace_s (SIGINT to exit), pack_s (kept for packing), figure_share (of a box),
