@@ -97,7 +97,8 @@ def summary_lines(log: RunLog, r: ReplayResult, details: bool = False) -> list[s
         lines.append(robust_record.summary_line(log.robustness))
     lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
                  f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
-    if not logged_reproduces(s):
+    fresh = log.spec().starts is not None and log.spec().starts.draws == "generation"
+    if not logged_reproduces(s) and not fresh:  # fresh draws: the GA's score is on other starts (the GA check)
         lines.append(f"  note: the champion alone does not reproduce the GA's score (tolerance "
                      f"{tolerance(number(s['ga_fitness'], 'summary.ga_fitness')):.3g}); its result is the "
                      "re-simulation")  # fmt: skip
