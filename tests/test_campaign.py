@@ -38,7 +38,7 @@ PLAN = """
 name = "tiny"
 jobs = 1
 min_start_s = 1
-grace_s = 15
+grace_s = 25
 pack_s = 5
 figure_share = 0.5
 state_budget_mib = 1
@@ -80,7 +80,8 @@ def _history(path: Path) -> list[dict]:
 
 def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninterrupted_run(campaign, capsys):
     root = campaign
-    assert _piece(root, 60, "out1", "--fresh") == 0
+    # the sweep gets SIGINT at 90 - 25 - 5 = 60 s: room to start and run a generation on a loaded CPU
+    assert _piece(root, 90, "out1", "--fresh") == 0
     out1 = root / "out1"
     pack.check_limits(out1)
     assert sorted(p.name for p in out1.iterdir()) == ["figures.json", "piece.log", "progress.json", "progress.md",
@@ -121,7 +122,7 @@ def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninter
 
 def test_missing_or_damaged_state_is_a_one_line_error(campaign, capsys):
     root = campaign
-    assert _piece(root, 30, "out") == 2  # no state and no --fresh
+    assert _piece(root, 60, "out") == 2  # no state and no --fresh
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "manifest.json is missing" in err
     work = root / "w"

@@ -36,13 +36,22 @@ def checkpoint_bytes(folder: Path) -> int:
     return sum(p.stat().st_size for m in members(folder) for p in (m / "checkpoints").glob("gen_*.npz"))
 
 
+def _resumes_at(member: Path, summary: dict) -> int:
+    """Generations a member has done: its newest checkpoint's (what the next piece resumes from), which
+    a SIGINT can write a chunk after the last summary.json; its summary's where it has none."""
+    names = [checkpoint.NAME_RE.match(p.name) for p in (member / "checkpoints").glob("gen_*.npz")]
+    gens = [int(m.group(1)) for m in names if m]
+    return max([int(summary.get("generations_done", 0)), *gens])
+
+
 def sweep_status(work: Path, s: SweepPlan) -> dict:
     """One sweep: members, generations done (the least of its members) of how many, status, walls."""
     folder = work / STUDY / s.name
-    sums = [_json(m / "summary.json") for m in members(folder)]
+    folders = members(folder)
+    sums = [_json(m / "summary.json") for m in folders]
     record = _json(folder / "run.json")
     total = max((int(x.get("generations", 0)) for x in sums), default=0)
-    done = min((int(x.get("generations_done", 0)) for x in sums), default=0)
+    done = min((_resumes_at(m, x) for m, x in zip(folders, sums, strict=True)), default=0)
     complete = bool(sums) and all(x.get("status") == "complete" for x in sums)
     wall = max((float(x.get("wall_s", 0.0)) for x in sums), default=0.0)
     if complete:
