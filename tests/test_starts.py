@@ -2,7 +2,9 @@
 fresh each generation; the runner re-scores elites on a generation's fresh draws; specs carry the
 draws so logs replay them."""
 
+import dataclasses
 import math
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -110,6 +112,19 @@ def test_with_starts_is_scenario_major():
     np.testing.assert_array_equal(np.asarray(p.force[:, 0]), [1, 1, 2, 2, 3, 3])
     np.testing.assert_array_equal(np.asarray(q[:, 0]), [0, 7, 0, 7, 0, 7])
     assert with_starts(pushes, None) == (pushes, None)
+
+
+def test_pictures_label_each_episode_with_its_scenarios_push():
+    # episode e of a run with K starts is scenario e // K: a video or joints plot of episode 4 of
+    # stand_robust_pd (8 scenarios x 4 starts) shows scenario 1's -30 N s push, not scenario 4's 60 N s
+    from mjx_biped.tools.pushes import episode_pushes
+
+    spec = experiment.load(str(Path(__file__).parent.parent / "experiments" / "stand_robust_pd.toml")).spec()
+    (push,) = episode_pushes(spec, 4)
+    assert push.impulse == pytest.approx(-30.0)
+    assert [p.impulse for p in episode_pushes(spec, 31)] == pytest.approx([-70.0])
+    no_starts = dataclasses.replace(spec, starts=None)
+    assert [p.impulse for p in episode_pushes(no_starts, 4)] == pytest.approx([60.0])
 
 
 def _exp(**starts):

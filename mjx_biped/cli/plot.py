@@ -55,7 +55,7 @@ def _history_only(args: argparse.Namespace, run_dir: Path) -> int:
 def run(args: argparse.Namespace) -> int:
     from mjx_biped.log import LOG_NAME, read_log
     from mjx_biped.tools import plot
-    from mjx_biped.tools.pushes import pushes_of
+    from mjx_biped.tools.pushes import episode_pushes
 
     given = Path(args.log)
     if given.is_dir() and not (given / LOG_NAME).exists() and (given / "history.csv").is_file():
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     plot.fitness(log, fit_png)
     plot.joints(trajs[args.scenario], joints_png, f"{log.run['name']}: champion of generation {gen.generation}, "
                                                   f"scenario {args.scenario}",
-                pushes=pushes_of(log.spec().scenarios, args.scenario))  # fmt: skip
+                pushes=episode_pushes(log.spec(), args.scenario))  # fmt: skip
     if log.damage:
         print(f"note: {log.path}: " + "; ".join(log.damage))
     print(f"wrote {fit_png}\nwrote {joints_png}")

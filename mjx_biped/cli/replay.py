@@ -100,12 +100,12 @@ def run(args: argparse.Namespace) -> int:
         used = render.video(nm, traj["qpos"], traj["time"], args.render, fps=args.fps, renderer=args.renderer,
                             title=f"generation {result.generation}, scenario {args.scenario}",
                             fall=_fall(result.scenarios[args.scenario]),
-                            pushes=render.pushes_of(spec.scenarios, args.scenario))  # fmt: skip
+                            pushes=render.episode_pushes(spec, args.scenario))  # fmt: skip
         print(f"wrote {args.render} ({used})")
     if args.plot is not None:
         plot.joints(traj, args.plot, title=f"{log.path.name}: generation {result.generation}, "
                                             f"scenario {args.scenario} ({args.backend})",
-                    pushes=render.pushes_of(log.spec().scenarios, args.scenario))  # fmt: skip
+                    pushes=render.episode_pushes(log.spec(), args.scenario))  # fmt: skip
         print(f"wrote {args.plot}")
     if not result.ok:
         failed = ", ".join(c.name for c in result.checks if not c.ok)

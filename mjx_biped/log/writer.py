@@ -173,7 +173,9 @@ class ChampionLogger(GenerationSink):
         unchanged = self._last is not None and self._last[0] == key and g > self._last[1]["generation"]
         resim = None if unchanged else self._resimulated(record)
         resim_fitness = number(self._last[1]["fitness"], "summary.fitness") if unchanged else resim.fitness
-        ok = reproduces(record.fitness, resim_fitness)
+        # fresh starts each generation: the GA's score is on other starts than the re-simulation's, so, as
+        # the run's history has it (`reproduce.check_chunk`), the re-simulation is the result
+        ok = (self._spec.starts is not None and self._spec.starts.fresh) or reproduces(record.fitness, resim_fitness)
         champion = {
             "generation": g,
             "genome": np.asarray(record.genome),

@@ -29,13 +29,12 @@ from mjx_biped.problem.evaluate import Objective, score, scored
 from mjx_biped.problem.protocol import Problem, RunSettings
 from mjx_biped.problem.resimulate import Resimulator
 from mjx_biped.problem.spec_io import loads, spec_from_dict
-from mjx_biped.sim import model
+from mjx_biped.sim import model, perturb
 from mjx_biped.sim.coords import STATE_NAMES
 from mjx_biped.sim.disturbance import Push
 from mjx_biped.sim.episode import Metrics
 from mjx_biped.sim.episode_types import initial_metrics
 from mjx_biped.sim.perturb import Starts, traced_starts
-from mjx_biped.sim.settle import settled_qpos
 from mjx_biped.struct import pytree, static_field
 
 
@@ -79,13 +78,6 @@ def with_weights(objective: Objective, weights: dict) -> Objective:
     return dataclasses.replace(objective, fitness=fit)
 
 
-def _base(exp: Any) -> np.ndarray:
-    """The unperturbed start fresh draws move (the experiment's: settled or exact)."""
-    if exp.objective.episode.start == "settled":
-        return np.asarray(settled_qpos(model.native_model(exp.biped)), np.float32)
-    return np.zeros(7, np.float32)
-
-
 class BipedProblem(Problem):
     """An experiment's biped problem (`Experiment.problem()`)."""
 
@@ -94,7 +86,7 @@ class BipedProblem(Problem):
         self.name, self.timestep = exp.name, exp.biped.timestep
         self._decode = jax.vmap(exp.encoder.decode)
         self.starts = 0 if exp.starts is None else exp.starts.count
-        self.draws_per_generation = self.starts > 0 and exp.start_draws == "generation"
+        self.draws_per_generation = self.starts > 0 and exp.starts.fresh
         self.episodes = int(exp.scenarios.force.shape[0]) * max(self.starts, 1)
         self.steps_per_genome = self.episodes * exp.objective.episode.n_steps(exp.biped.timestep)
 
@@ -119,11 +111,12 @@ class BipedProblem(Problem):
                 tuple(e.scenarios.force.shape), self.starts, self.draws_per_generation)  # fmt: skip
 
     def context(self) -> Context:
-        e = self.exp
+        e, biped = self.exp, model.load(self.exp.biped)
         starts: Starts | FreshStarts | None = e.starts
-        if self.draws_per_generation:
-            starts = FreshStarts(jnp.asarray(_base(e)), jnp.asarray(e.start_noise.widths()), self.starts)
-        return (model.load(e.biped), e.scenarios, starts, weights_of(self.objective))
+        if self.draws_per_generation:  # drawn around the start the fixed ones were (the model's settled pose)
+            base = perturb.start_pose(biped.settled_qpos, self.objective.episode.start)
+            starts = FreshStarts(jnp.asarray(base, jnp.float32), jnp.asarray(e.start_noise.widths()), self.starts)
+        return (biped, e.scenarios, starts, weights_of(self.objective))
 
     def evaluate(
         self, context: Context, genomes: jnp.ndarray, key: jax.Array | None = None
@@ -181,7 +174,7 @@ class BipedProblem(Problem):
 
     def summary_info(self) -> dict:
         return {"scenarios": int(self.exp.scenarios.force.shape[0]), "starts": self.starts,
-                "start_draws": self.exp.start_draws if self.starts else None}  # fmt: skip
+                "start_draws": self.exp.starts.draws if self.starts else None}  # fmt: skip
 
     def champion_info(self) -> dict:
         return {"encoder": self.encoder.name, "encoder_options": self.exp.encoder_options,

@@ -222,8 +222,9 @@ class Experiment:
     biped: BipedConfig
     objective: Objective
     scenarios: disturbance.Push  # (E, P)
-    starts: perturb.Starts | None  # (K, 7) the fixed training starts (None: the episode's own)
-    start_draws: str  # "run": those K starts throughout; "generation": K fresh ones each generation
+    # (K, 7) the training starts (None: the episode's own); `.draws`: "run", these throughout, or
+    # "generation", K fresh ones each generation (these: the run's evaluation starts)
+    starts: perturb.Starts | None
     start_noise: perturb.StartNoise
     encoder: Any  # genomes.Encoder
     encoder_options: dict
@@ -283,13 +284,6 @@ class Experiment:
             return np.asarray(self.encoder.encode(ctrl), np.float32)
         except BipedError as e:
             raise ConfigError(f"genome.init: {self.init} is not in the {self.encoder.name!r} space: {e}") from None
-
-
-def _start_qpos(biped: BipedConfig, episode: EpisodeConfig) -> np.ndarray:
-    """The unperturbed start the draws move: the settled pose (float64) or the exact straight one."""
-    if episode.start == "settled":
-        return np.asarray(settled_qpos(model.native_model(biped)), np.float64)
-    return np.zeros(7)
 
 
 @functools.lru_cache(maxsize=8)
@@ -377,7 +371,8 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
     noise = perturb.StartNoise(**{k: st[k] for k in ("angles", "pitch", "height", "rates")})
     starts = None
     if st["count"]:
-        base = _start_qpos(biped, episode)
+        settled = settled_qpos(model.native_model(biped)) if episode.start == "settled" else ()
+        base = perturb.start_pose(settled, episode.start)
         starts = perturb.training_starts(base, noise, st["count"], run["seed"], st["draws"])
     encoder, options = _encoder_options(g["encoder"], options)
     g.update(options)
@@ -404,7 +399,6 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
         objective=Objective(episode, fit, f["aggregate"]),
         scenarios=scenarios,
         starts=starts,
-        start_draws=st["draws"],
         start_noise=noise,
         encoder=encoder,
         encoder_options=options,

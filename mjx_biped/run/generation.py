@@ -86,8 +86,8 @@ class Generations:
         """One generation: ask, evaluate, tell; the elites' evaluations kept. Pure; vmappable."""
         key, k_ask, k_tell = jax.random.split(rs.key, 3)
         children, ga = self.ga.ask(k_ask, rs.ga, params)
-        if getattr(self.problem, "draws_per_generation", False):
-            children, ga, elites, fitness, terms, aux = self._with_elites(rs, ga, children, context)
+        if self.problem.draws_per_generation:
+            ga, elites, fitness, terms, aux = self._with_elites(rs, ga, children, context)
         else:
             if self.constrain is not None:
                 children = self.constrain(children)
@@ -118,7 +118,7 @@ class Generations:
         head = lambda t: jax.tree_util.tree_map(lambda a: a[:e], t)  # noqa: E731
         tail = lambda t: jax.tree_util.tree_map(lambda a: a[e:], t)  # noqa: E731
         ga = ga.replace(elites=ga.elites.replace(fitness=fit[:e]))
-        return children, ga, Evaluations(head(terms), head(aux)), fit[e:], tail(terms), tail(aux)
+        return ga, Evaluations(head(terms), head(aux)), fit[e:], tail(terms), tail(aux)
 
     def _run(self, rs: RunState, params: Params, context: Any, k: int) -> tuple[RunState, GenerationRecord]:
         return jax.lax.scan(lambda s, _: self.step(s, params, context), rs, None, length=k)
@@ -150,7 +150,7 @@ class _ShapesOnly:
 
     def __init__(self, problem: Problem):
         self.problem = problem
-        self.draws_per_generation = getattr(problem, "draws_per_generation", False)
+        self.draws_per_generation = problem.draws_per_generation
 
     def evaluate(self, context: Any, genomes: jnp.ndarray, key: Any = None) -> tuple[jnp.ndarray, dict, Any]:
         terms, aux = self.problem.evaluation_shapes(context)

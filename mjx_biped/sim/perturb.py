@@ -19,6 +19,8 @@ from mjx_biped.errors import ConfigError
 from mjx_biped.struct import pytree, static_field
 
 JOINTS = (3, 4, 5, 6)  # qpos: hip_l, knee_l, hip_r, knee_r
+NQ = 7  # qpos: torso x, z, pitch, then JOINTS
+TRAINING_STREAM = 21  # the second word of the training draws' PCG64 seed
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,6 +43,12 @@ class StartNoise:
         return np.array([self.angles, self.pitch, self.height, self.rates], np.float32)
 
 
+def start_pose(settled: Sequence[float], start: str) -> np.ndarray:
+    """(7,) float64: the unperturbed start that draws move: the settled pose (`Biped.settled_qpos`,
+    `settle.settled_qpos`) for `episode.start = "settled"`, else the exact straight one (zeros)."""
+    return np.asarray(settled, np.float64) if start == "settled" else np.zeros(NQ)
+
+
 @pytree
 class Starts:
     """K start states an episode batch runs from (each genome from every one): (K, 7) each. `draws`: how
@@ -54,6 +62,11 @@ class Starts:
     @property
     def count(self) -> int:
         return int(self.qpos.shape[-2])
+
+    @property
+    def fresh(self) -> bool:
+        """Drawn anew each generation: a champion's GA score is on other starts than these."""
+        return self.draws == "generation"
 
 
 def draw(base_qpos: np.ndarray, noise: StartNoise, n: int, seed: int | Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
@@ -76,9 +89,6 @@ def training_starts(base_qpos: np.ndarray, noise: StartNoise, n: int, run_seed: 
     never the robustness report's draws (`draw(..., seed)` with an int seed)."""
     q, v = draw(base_qpos, noise, n, (int(run_seed), TRAINING_STREAM))
     return Starts(jnp.asarray(q, jnp.float32), jnp.asarray(v, jnp.float32), draws)
-
-
-TRAINING_STREAM = 21  # the second word of the training draws' PCG64 seed
 
 
 def traced_starts(key: jax.Array, base_qpos: jnp.ndarray, widths: jnp.ndarray, n: int) -> Starts:

@@ -31,3 +31,9 @@ def pushes_of(scenarios: Any, e: int) -> list[Push]:
     force, start, length = (np.asarray(getattr(scenarios, k), np.float64)[e].reshape(-1)
                             for k in ("force", "start", "length"))  # fmt: skip
     return [Push(float(s), float(n), float(f)) for f, s, n in zip(force, start, length, strict=True) if f * n != 0]
+
+
+def episode_pushes(spec: Any, e: int) -> list[Push]:
+    """Episode e's pushes under a run spec: with K training starts, episode e is scenario e // K
+    (`evaluate.with_starts`: scenario-major)."""
+    return pushes_of(spec.scenarios, e // (1 if spec.starts is None else spec.starts.count))

@@ -28,10 +28,10 @@ import numpy as np
 
 from mjx_biped.errors import ConfigError
 from mjx_biped.tools import render_mujoco, render_stick
-from mjx_biped.tools.pushes import Push, pushes_of
+from mjx_biped.tools.pushes import Push, episode_pushes, pushes_of
 from mjx_biped.tools.render_mujoco import RenderUnavailable
 
-__all__ = ["Push", "RenderUnavailable", "check_output", "check_renderer", "pushes_of", "video"]
+__all__ = ["Push", "RenderUnavailable", "check_output", "check_renderer", "episode_pushes", "pushes_of", "video"]
 
 FORMATS = (".gif", ".mp4")
 RENDERERS = ("auto", "mujoco", "stick")

@@ -18,7 +18,11 @@ def verdict(r: ReplayResult) -> str:
     """One line: whether the replay matches the log and reproduces the GA's score (replay's exit 0)."""
     if r.ok:
         kind = "bit for bit" if r.exact else "within tolerance"
-        return f"  verdict: ok: the replay matches the log ({kind}, {r.backend}) and reproduces the GA's score"
+        ga = " ".join(c.detail for c in r.checks if c.name == "GA score")
+        score = ("its GA score is not comparable (fresh starts each generation)" if "not comparable" in ga
+                 else "its GA score does not reproduce (accepted)" if "does not reproduce" in ga
+                 else "reproduces the GA's score")  # fmt: skip
+        return f"  verdict: ok: the replay matches the log ({kind}, {r.backend}) and {score}"
     failed = ", ".join(c.name for c in r.checks if not c.ok)
     return f"  verdict: FAILED: {failed} (the checks below)"
 
@@ -97,8 +101,7 @@ def summary_lines(log: RunLog, r: ReplayResult, details: bool = False) -> list[s
         lines.append(robust_record.summary_line(log.robustness))
     lines.append(f"  fitness: GA {s['ga_fitness']}, logged re-simulation {s['fitness']}, "
                  f"replayed {'n/a on native' if r.fitness is None else repr(r.fitness)} ({r.backend})")  # fmt: skip
-    fresh = log.spec().starts is not None and log.spec().starts.draws == "generation"
-    if not logged_reproduces(s) and not fresh:  # fresh draws: the GA's score is on other starts (the GA check)
+    if not logged_reproduces(s):
         lines.append(f"  note: the champion alone does not reproduce the GA's score (tolerance "
                      f"{tolerance(number(s['ga_fitness'], 'summary.ga_fitness')):.3g}); its result is the "
                      "re-simulation")  # fmt: skip

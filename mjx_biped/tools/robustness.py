@@ -52,8 +52,7 @@ def report(log: RunLog, generation: int | None = None, starts: int = 32, seed: i
     cfg = dataclasses.replace(spec.objective.episode, record_every=0)
     if steps_rule == "walking":
         cfg = dataclasses.replace(cfg, steps="walking")
-    base = np.asarray(biped.settled_qpos) if cfg.start == "settled" else np.zeros(len(biped.settled_qpos))
-    qpos0, qvel0 = perturb.draw(base, noise, starts, seed)
+    qpos0, qvel0 = perturb.draw(perturb.start_pose(biped.settled_qpos, cfg.start), noise, starts, seed)
     e = int(spec.scenarios.force.shape[0])
     # scenario-major: episode e * starts + i is scenario e from start i
     pushes = jax.tree_util.tree_map(lambda a: _tiled(a, e, starts), spec.scenarios)
