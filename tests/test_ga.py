@@ -32,6 +32,8 @@ def sphere(genomes: jnp.ndarray) -> jnp.ndarray:
 class Scored:
     """A problem of an `evaluate(context, genomes) -> (fitness, terms, aux)` alone (the runner's part)."""
 
+    draws_per_generation = False  # the Problem protocol's: no key per generation
+
     def __init__(self, evaluate):
         self.evaluate = evaluate
 
