@@ -3,7 +3,8 @@ temporary copy where it is recorded in the log: `log.annotate`).
 
 The report's MJX program (the log's model and episode with walking steps, its starts x scenarios batch,
 qpos0 and qvel0 given) is a program of its own: no test of tests/sim_programs.py runs that model (ankles
-off, 1/4 solver) or episode, so none can share it; the report and the CLI run in this test share it."""
+off, 1/4 solver) or episode, so none can share it; the report and the CLI calls in this test share it (the
+same number of starts in each: the batch size makes the program)."""
 
 from __future__ import annotations
 
@@ -68,16 +69,17 @@ def test_the_report_runs_both_simulators_from_the_same_seeded_starts(tmp_path, c
     assert new.robustness == again and old.robustness is None
     _same_log(old, new)
     # a second run replaces the record (one attachment, the new report), as it replaces robustness.json
-    assert main(["robust", str(path), "--starts", "2", "--seed", "8", "--no-native"]) == 0
+    # (3 starts in every call: one MJX program, the batch size fixes it)
+    assert main(["robust", str(path), "--starts", "3", "--seed", "8", "--no-native"]) == 0
     third = json.loads((run / "robustness.json").read_text())
-    assert read_log(path).robustness == third and (third["starts"], third["seed"]) == (2, 8)
+    assert read_log(path).robustness == third and (third["starts"], third["seed"]) == (3, 8) and third != again
     assert _attachment_names(path) == [*layout.ATTACHMENTS, layout.ROBUSTNESS]
     _same_log(old, read_log(path))
     assert sorted(p.name for p in run.iterdir()) == [layout.LOG_NAME, "robustness.json"]  # no temp file left
     # --no-log and --out: the log untouched
     before = path.read_bytes()
     assert (
-        main(["robust", str(path), "--starts", "1", "--no-native", "--no-log", "--out", str(tmp_path / "o.json")]) == 0
+        main(["robust", str(path), "--starts", "3", "--no-native", "--no-log", "--out", str(tmp_path / "o.json")]) == 0
     )
     assert path.read_bytes() == before
     assert main(["robust", str(FLIPPER), "--starts", "0", "--out", str(tmp_path / "no.json")]) == 2

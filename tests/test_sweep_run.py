@@ -16,6 +16,7 @@ import contextlib
 import csv
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -133,6 +134,21 @@ class StopAfter(SweepProgress):
             self.seen.add(name)
             if len(self.seen) == len(self.names):
                 raise KeyboardInterrupt
+
+
+class SignalMidGroup(SweepProgress):
+    """A real Ctrl-C (SIGINT to this process) while the first member of group `group` reports generation
+    `generation`: the group's other members have not taken that chunk in yet."""
+
+    def __init__(self, display, group: int, generation: int):
+        super().__init__(display)
+        self.stop_group, self.stop_generation, self.sent = group, generation, False
+
+    def report(self, name, generation, best_ever, steps_per_s, eta_s):
+        super().report(name, generation, best_ever, steps_per_s, eta_s)
+        if self.group == self.stop_group and generation == self.stop_generation and not self.sent:
+            self.sent = True
+            os.kill(os.getpid(), signal.SIGINT)
 
 
 def write_sweep(folder: Path, text: str) -> Path:
@@ -330,6 +346,25 @@ def test_an_interrupted_sweep_resumes_to_the_same_results(swept, tmp_path, capsy
     for m in sweep.members:
         assert_same_files(member_files(out / m.name), member_files(full.out / m.name), m.name)
     assert all(r["status"] == "complete" for r in report.rows(sweep))
+
+
+def test_ctrl_c_mid_chunk_leaves_a_groups_members_at_one_generation(swept, tmp_path, capsys):
+    # (the campaign's SIGINT once left one member a generation ahead of the other: they resumed apart)
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)  # Python's own, as in `mjx-biped sweep`
+    try:
+        path = write_sweep(tmp_path, SWEEP)
+        out = tmp_path / "out"
+        with pytest.raises(KeyboardInterrupt):
+            progress = SignalMidGroup(Display(), group=2, generation=1)
+            run_sweep(spec.load(path, out=out), SweepOptions(mcap=False), progress)
+    finally:
+        signal.signal(signal.SIGINT, old)
+    for name in GROUPS[1]:
+        assert [p.name for p in (out / name / "checkpoints").glob("*.npz")] == ["gen_000002.npz"], name
+    assert main(["sweep", str(path), "--out", str(out), "--no-mcap"]) == 0
+    assert "group 1 of 1: members m001, m004; generations 2..2" in capsys.readouterr().out
+    for m in GROUPS[1]:
+        assert_same_files(member_files(out / m), member_files(swept[0].out / m), m)
 
 
 BAD = {

@@ -18,9 +18,12 @@ jitted chunk advances them all; each member keeps its own run directory, history
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -138,8 +141,9 @@ def run_group(
             per = [member_slice(stats, i) for i in range(len(runs))] if batched else [stats]
             # the members' champions re-simulated at once: in worker processes (`use_processes`), else threads
             waits = list(pool.map(lambda rs: rs[0].resimulate(rs[1], procs), zip(runs, per, strict=True)))
-            for i, r in enumerate(runs):
-                r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, waits[i]())
+            with _ctrl_c_held():  # every member absorbs the chunk, or none: an interrupt keeps them at one generation
+                for i, r in enumerate(runs):
+                    r.absorb(n, member_slice(new_state, i) if batched else new_state, per[i], dt, waits[i]())
             done += n
     except KeyboardInterrupt:
         for r in runs:
@@ -153,6 +157,26 @@ def run_group(
         if errors:
             raise errors[0]
     return [r.finish() for r in runs]
+
+
+@contextlib.contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """Ctrl-C (SIGINT) held until the block ends, then raised as KeyboardInterrupt. Only where Python's
+    default handler is installed, in the main thread (signals reach no other); else a plain block."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    caught: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if caught:
+        raise KeyboardInterrupt
 
 
 def use_processes(members: int) -> bool:
