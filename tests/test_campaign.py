@@ -110,8 +110,10 @@ def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninter
     assert not list(done.rglob("*.npz")), "a complete sweep's checkpoints are left out of the pack"
 
     ref = root / "reference"
+    # the uninterrupted run in chunks of 1000 generations (a run's [log] shapes none of its bits): seconds,
+    # where the piece's chunks of one took most of its box
     subprocess.run([sys.executable, "-m", "mjx_biped.cli.main", "sweep", str(root / "sweep.toml"), "--out", str(ref),
-                    "--no-mcap", "--quiet"], check=True)  # fmt: skip
+                    "--no-mcap", "--quiet", "--set", "log.interval=1000"], check=True)  # fmt: skip
     for m in ("m000", "m001"):
         summary = json.loads((done / "study" / "toy" / m / "summary.json").read_text())
         assert summary["resumed_from"] == toy["generations_done"]  # continued, not restarted

@@ -83,20 +83,18 @@ import hashlib, json, sys
 import jax, jax.numpy as jnp, numpy as np
 from mjx_biped import provenance
 out = {"bits": provenance.bits()}
-if "dot-only" not in sys.argv:  # the manual PD's episodes under the MJX end-to-end tests' pushes
-    sys.path.insert(0, TESTS)
-    import e2e_configs
-    from mjx_biped.problem.resimulate import Resimulator
-    from mjx_biped.sim import controllers, model
-    exp = e2e_configs.stand()
-    resim = Resimulator(exp.spec(), model.mjcf(exp.biped), exp.log.record_every)
-    r = e2e_configs.fresh_thread(resim, controllers.manual_pd())  # their program (the session cache has it)
-    leaves = jax.tree_util.tree_leaves((r.fitness, r.metrics, r.trajectory))
+if "dot-only" not in sys.argv:  # the manual PD pushed for 0.1 s, every 10th step recorded: a small program
+    from mjx_biped.sim import controllers, disturbance, model
+    from mjx_biped.sim.episode import EpisodeConfig, rollout
+    ctrl = jax.tree_util.tree_map(lambda a: a[None], controllers.manual_pd())
+    push = disturbance.push(np.full((1, 1), 20.0), np.full((1, 1), 0.05), np.full((1, 1), 0.01))
+    m, traj = rollout(model.load(model.BipedConfig()), ctrl, push, EpisodeConfig(duration=0.1, record_every=10))
+    leaves = jax.tree_util.tree_leaves((m, traj))
     out["digest"] = hashlib.sha256(b"".join(np.asarray(a).tobytes() for a in leaves)).hexdigest()[:16]
 a = jnp.asarray(np.random.default_rng(0).standard_normal((7, 7)), jnp.float32)
 out["dot"] = hashlib.sha256(np.asarray(jax.jit(jnp.matmul)(a, a)).tobytes()).hexdigest()[:16]  # unfused: oneDNN
 print("RESULT " + json.dumps(out))
-""".replace("TESTS", repr(str(Path(__file__).parent)))
+"""
 PROBE = e2e_configs.SESSION_CACHE + _EPISODES
 
 
@@ -134,14 +132,11 @@ def _probes(*settings: tuple[str | None, dict[str, str | None], bool]) -> list[d
 def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
     """The same episodes under the pin (set by mjx_biped, or the same settings by hand) and under
     other instruction sets: XLA's SSE4_2 code (no FMA) gives other episodes, oneDNN's SSE4.1 kernels
-    another product of the dots XLA leaves to it. The pinned episodes run first: they are the MJX
-    end-to-end tests' champion re-simulation (tests/e2e_configs.py), found in the session's compile cache
-    when another test compiled it. The same settings by hand are the same XLA flags, so that process
-    runs without the session's cache: it compiles the program itself (beside `other`, which compiles
-    anyway), and its bits can differ from the pinned ones."""
-    with e2e_configs.compiling("stand"):
-        (pinned,) = _probes((None, {}, True))
-    other, by_hand, onednn = _probes(
+    another product of the dots XLA leaves to it. Every probe compiles its episodes itself (a small
+    program, ~15 s): the same settings by hand are the same XLA flags, so that process runs without the
+    session's cache (it would load the pinned program), and its bits can differ from the pinned ones."""
+    pinned, other, by_hand, onednn = _probes(
+        (None, {}, True),
         ("--xla_cpu_max_isa=SSE4_2", {}, True),
         (PIN, {"ONEDNN_MAX_CPU_ISA": "AVX2", **NO_CACHE}, True),
         (None, {"ONEDNN_MAX_CPU_ISA": "SSE41"}, False),
