@@ -9,7 +9,8 @@ reports progress, hands every champion with its re-simulation to the sinks and, 
 `log.checkpoint_every` generations and at the end, writes a checkpoint and the run's
 files. The device runs the next chunk while the host re-simulates (the generations never read
 the hall of fame). Sinks get `start` once, `generation` per generation and `close` always
-(also on an error or Ctrl-C, after which a checkpoint of the last finished chunk is written).
+(also on an error or Ctrl-C, after which a checkpoint of the last finished chunk is written; a Ctrl-C
+waits while a group's members take in a chunk, so they stop at one generation and resume as one group).
 
 A group (`run_group`) is several experiments of one program (`program_key`): their GA
 states, GA params and problem contexts are stacked along a member axis and one vmapped,
