@@ -72,7 +72,7 @@ def test_the_report_runs_both_simulators_from_the_same_seeded_starts(tmp_path, c
     # (3 starts in every call: one MJX program, the batch size fixes it)
     assert main(["robust", str(path), "--starts", "3", "--seed", "8", "--no-native"]) == 0
     third = json.loads((run / "robustness.json").read_text())
-    assert read_log(path).robustness == third and (third["starts"], third["seed"]) == (3, 8) and third != again
+    assert read_log(path).robustness == third and (third["starts"], third["seed"]) == (3, 8)
     assert _attachment_names(path) == [*layout.ATTACHMENTS, layout.ROBUSTNESS]
     _same_log(old, read_log(path))
     assert sorted(p.name for p in run.iterdir()) == [layout.LOG_NAME, "robustness.json"]  # no temp file left

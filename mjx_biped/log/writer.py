@@ -175,7 +175,7 @@ class ChampionLogger(GenerationSink):
         resim_fitness = number(self._last[1]["fitness"], "summary.fitness") if unchanged else resim.fitness
         # fresh starts each generation: the GA's score is on other starts than the re-simulation's, so, as
         # the run's history has it (`reproduce.check_chunk`), the re-simulation is the result
-        ok = (self._spec.starts is not None and self._spec.starts.fresh) or reproduces(record.fitness, resim_fitness)
+        ok = self._spec.fresh_starts or reproduces(record.fitness, resim_fitness)
         champion = {
             "generation": g,
             "genome": np.asarray(record.genome),

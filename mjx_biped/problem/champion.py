@@ -29,9 +29,19 @@ class RunSpec:
     starts: Starts | None = None  # (K, 7) starts every scenario runs from (None: the episode's own start)
 
     @property
+    def starts_per_scenario(self) -> int:
+        """K: episode e is scenario e // K from start e % K (scenario-major)."""
+        return 1 if self.starts is None else self.starts.count
+
+    @property
     def episodes(self) -> int:
         """E * K: the episodes each genome is scored over."""
-        return int(self.scenarios.force.shape[0]) * (1 if self.starts is None else self.starts.count)
+        return int(self.scenarios.force.shape[0]) * self.starts_per_scenario
+
+    @property
+    def fresh_starts(self) -> bool:
+        """Training starts drawn anew each generation: a champion's GA score is on other starts than `starts`."""
+        return self.starts is not None and self.starts.fresh
 
 
 @dataclasses.dataclass(frozen=True)

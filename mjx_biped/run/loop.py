@@ -164,10 +164,8 @@ def run_group(
 def _ctrl_c_held() -> Iterator[None]:
     """Ctrl-C (SIGINT) held until the block ends, then raised as KeyboardInterrupt. Only where Python's
     default handler is installed, in the main thread (signals reach no other); else a plain block."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+    main = threading.current_thread() is threading.main_thread()
+    if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
         yield
         return
     caught: list[int] = []

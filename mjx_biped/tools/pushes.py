@@ -36,4 +36,4 @@ def pushes_of(scenarios: Any, e: int) -> list[Push]:
 def episode_pushes(spec: Any, e: int) -> list[Push]:
     """Episode e's pushes under a run spec: with K training starts, episode e is scenario e // K
     (`evaluate.with_starts`: scenario-major)."""
-    return pushes_of(spec.scenarios, e // (1 if spec.starts is None else spec.starts.count))
+    return pushes_of(spec.scenarios, e // spec.starts_per_scenario)

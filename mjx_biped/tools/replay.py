@@ -257,8 +257,7 @@ def ga_check(log: RunLog, g: int, replayed: float | None, allow_not_reproducing:
     what = "replayed" if replayed is not None else "logged re-simulation"
     detail = (f"generation {g}: GA score {ga!r}, {what} {resim!r} (tolerance {tolerance(ga):.3g}: "
               f"max({REL_TOL:g} |GA|, {ABS_TOL:g}))")  # fmt: skip
-    starts = log.spec().starts
-    if starts is not None and starts.fresh:
+    if log.spec().fresh_starts:
         return Check("GA score", True, f"generation {g}: GA score {ga!r} on that generation's fresh starts, "
                      f"{what} {resim!r} on the run's evaluation starts: not comparable")  # fmt: skip
     if ok != flagged_ok:
