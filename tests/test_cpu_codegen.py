@@ -78,36 +78,39 @@ def test_this_process_runs_pinned():
     assert {k: b[k] for k in want} == want
 
 
-_EPISODES = r"""
+_STEPS = r"""
 import hashlib, json, sys
 import jax, jax.numpy as jnp, numpy as np
 from mjx_biped import provenance
 out = {"bits": provenance.bits()}
-if "dot-only" not in sys.argv:  # the manual PD pushed for 0.1 s, every 10th step recorded: a small program
-    from mjx_biped.sim import controllers, disturbance, model
-    from mjx_biped.sim.episode import EpisodeConfig, rollout
-    ctrl = jax.tree_util.tree_map(lambda a: a[None], controllers.manual_pd())
-    push = disturbance.push(np.full((1, 1), 20.0), np.full((1, 1), 0.05), np.full((1, 1), 0.01))
-    m, traj = rollout(model.load(model.BipedConfig()), ctrl, push, EpisodeConfig(duration=0.1, record_every=10))
-    leaves = jax.tree_util.tree_leaves((m, traj))
+if "dot-only" not in sys.argv:  # 20 MJX steps from standing with a kick into the floor: one small program
+    from mujoco import mjx
+    from mjx_biped.sim import model
+    mx = model.load(model.BipedConfig()).mx
+    kick = jnp.asarray([0.3, -0.2, 0.1, 0.3, -0.2, 0.1, 0.05], jnp.float32)
+    d = jax.jit(lambda: mjx.make_data(mx).replace(qvel=kick))()
+    step = jax.jit(lambda d: mjx.step(mx, d))
+    for _ in range(20):
+        d = step(d)
+    leaves = (d.time, d.qpos, d.qvel, d.qacc)
     out["digest"] = hashlib.sha256(b"".join(np.asarray(a).tobytes() for a in leaves)).hexdigest()[:16]
 a = jnp.asarray(np.random.default_rng(0).standard_normal((7, 7)), jnp.float32)
 out["dot"] = hashlib.sha256(np.asarray(jax.jit(jnp.matmul)(a, a)).tobytes()).hexdigest()[:16]  # unfused: oneDNN
 print("RESULT " + json.dumps(out))
 """
-PROBE = e2e_configs.SESSION_CACHE + _EPISODES
+PROBE = e2e_configs.SESSION_CACHE + _STEPS
 
 
-# A probe's environment without the session's compile cache: it compiles its episodes itself.
+# A probe's environment without the session's compile cache: it compiles its step itself.
 NO_CACHE = {"MJX_BIPED_TEST_SESSION_CACHE": None, "JAX_COMPILATION_CACHE_DIR": None}
 
 
 def _probes(*settings: tuple[str | None, dict[str, str | None], bool]) -> list[dict]:
     """PROBE's result under each (XLA_FLAGS or None, extra environment (None: unset), whether it runs the
-    episodes), the processes run side by side; XLA's compile cache is the test session's (a program
+    steps), the processes run side by side; XLA's compile cache is the test session's (a program
     compiled under the same flags is loaded) unless the extra environment unsets it (`NO_CACHE`)."""
     procs = []
-    for flags, extra, episodes in settings:
+    for flags, extra, steps in settings:
         env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "ONEDNN_MAX_CPU_ISA", cpu_codegen.MARK)}
         if flags is not None:
             env["XLA_FLAGS"] = flags
@@ -117,7 +120,7 @@ def _probes(*settings: tuple[str | None, dict[str, str | None], bool]) -> list[d
             else:
                 env[k] = v
         env.update(JAX_PLATFORMS="cpu", PYTHONPATH=str(ROOT))
-        args = [] if episodes else ["dot-only"]
+        args = [] if steps else ["dot-only"]
         procs.append(subprocess.Popen([sys.executable, "-c", PROBE, *args], env=env, stdout=subprocess.PIPE,
                                       stderr=subprocess.PIPE, text=True))  # fmt: skip
     out = []
@@ -130,11 +133,12 @@ def _probes(*settings: tuple[str | None, dict[str, str | None], bool]) -> list[d
 
 @pytest.mark.skipif(cpu_codegen.setting()["machine"] not in cpu_codegen.X86, reason="the pin is x86-64's")
 def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
-    """The same episodes under the pin (set by mjx_biped, or the same settings by hand) and under
-    other instruction sets: XLA's SSE4_2 code (no FMA) gives other episodes, oneDNN's SSE4.1 kernels
-    another product of the dots XLA leaves to it. Every probe compiles its episodes itself (a small
-    program, ~15 s): the same settings by hand are the same XLA flags, so that process runs without the
-    session's cache (it would load the pinned program), and its bits can differ from the pinned ones."""
+    """The same MJX steps under the pin (set by mjx_biped, or the same settings by hand) and under
+    other instruction sets: XLA's SSE4_2 code (no FMA) gives another state, oneDNN's SSE4.1 kernels
+    another product of the dots XLA leaves to it. Every probe compiles its step itself (one `mjx.step`,
+    ~13 s; an episode's program, ~30 s, adds nothing here): the same settings by hand are the same XLA
+    flags, so that process runs without the session's cache (it would load the pinned program), and its
+    bits can differ from the pinned ones."""
     pinned, other, by_hand, onednn = _probes(
         (None, {}, True),
         ("--xla_cpu_max_isa=SSE4_2", {}, True),
@@ -146,7 +150,7 @@ def test_the_instruction_set_decides_the_bits_and_the_pin_fixes_it():
     )
     assert pinned["digest"] == by_hand["digest"] and pinned["dot"] == by_hand["dot"]
     assert other["bits"]["cpu_isa"] == "SSE4_2" and other["digest"] != pinned["digest"]
-    assert onednn["bits"]["cpu_onednn_isa"] == "SSE41" and onednn["dot"] != pinned["dot"]  # a dot: no episodes
+    assert onednn["bits"]["cpu_onednn_isa"] == "SSE41" and onednn["dot"] != pinned["dot"]  # a dot: no steps
 
 
 @pytest.mark.parametrize(
