@@ -34,6 +34,11 @@ def cell(a: dict) -> str:
     return f"{s['median']:g} [{s['min']:g}-{s['max']:g}], {a['stands']:.0%}"
 
 
+def logged(r: dict) -> str:
+    """The logged step counts of a report, each distinct one (per scenario and start), as 6/7."""
+    return "/".join(map(str, sorted(set(r["logged_steps"]))))
+
+
 def rules() -> int:
     """The runs of experiments/walking_rules_cpu.sh: what was trained, and how its champion fares."""
     print("| experiment | fitness | population x generations | training episodes per genome (scenarios x starts) | "
@@ -46,7 +51,7 @@ def rules() -> int:
         fitness = tomllib.loads((RUNS / name / "config.toml").read_text())["fitness"]["name"]
         cells = [name.removesuffix("_rules_cpu"), f"`{fitness}`", f"{run['population']} x {run['generations']}",
                  f"{run['scenarios'] * run['starts']} ({run['scenarios']} x {run['starts']})",
-                 f"{run['wall_s'] / 60:.1f} min", "/".join(map(str, sorted(set(r["logged_steps"]))))]  # fmt: skip
+                 f"{run['wall_s'] / 60:.1f} min", logged(r)]  # fmt: skip
         for backend in ("mjx", "native"):
             a = r[backend]["all"] if backend in r else None
             cells += [cell(a), f"{a['distance']['median']:.2f} m, {a['speed']['median']:.2f} m/s"] if a else ["-", "-"]
@@ -62,9 +67,8 @@ def main() -> int:
     print("|---|---|---|---|---|")
     for f in sorted(WALKING.glob("*/robustness.json")):
         r = json.loads(f.read_text())
-        logged = sorted(set(r["logged_steps"]))
         native = cell(r["native"]["all"]) if "native" in r else "-"
-        print(f"| {f.parent.name} | {r['starts']} x {r['scenarios']} | {'/'.join(map(str, logged))} | "
+        print(f"| {f.parent.name} | {r['starts']} x {r['scenarios']} | {logged(r)} | "
               f"{cell(r['mjx']['all'])} | {native} |")  # fmt: skip
     return 0
 
