@@ -27,13 +27,17 @@ EVENTS = {
 
 _current: list[str | None] = [None]
 _seconds: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
+LONG_S = 1.0  # XLA compiles at least this long are listed one by one, with the function's name
+_long: list[list] = []
 
 
-def _on_duration(event: str, secs: float, **_: object) -> None:
+def _on_duration(event: str, secs: float, fun_name: str = "", **_: object) -> None:
     name = EVENTS.get(event)
     if name and _current[0] is not None:
         _seconds[_current[0]][name] += secs
         _seconds[_current[0]][name + "_n"] += 1
+        if name == "compile" and secs >= LONG_S:
+            _long.append([_current[0], fun_name, round(secs, 2)])
 
 
 def pytest_configure(config) -> None:
@@ -53,6 +57,7 @@ def pytest_sessionfinish(session) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
     (folder / f"compile_profile-{worker}.json").write_text(json.dumps({k: dict(v) for k, v in _seconds.items()}))
+    (folder / f"compiles-{worker}.json").write_text(json.dumps(_long))
 
 
 def summary(folder: Path, top: int = 30) -> str:
@@ -76,6 +81,14 @@ def summary(folder: Path, top: int = 30) -> str:
     lines += [row(k, v) for k, v in sorted(tests.items(), key=lambda kv: -kv[1].get("compile", 0))[:top]]
     lines += ["", head.replace("  test", "  module")]
     lines += [row(k, v) for k, v in sorted(modules.items(), key=lambda kv: -kv[1].get("compile", 0))[:top]]
+    long = [c for f in sorted(folder.glob("compiles-*.json")) for c in json.loads(f.read_text())]
+    if long:
+        by_fun: dict[str, list[float]] = collections.defaultdict(list)
+        for _, fun, secs in long:
+            by_fun[fun].append(secs)
+        lines += ["", f"compiles of {LONG_S:g} s or more, by function: {'total s':>8} {'n':>4}  function"]
+        ranked = sorted(by_fun.items(), key=lambda kv: -sum(kv[1]))[:top]
+        lines += [f"{sum(v):8.1f} {len(v):4d}  {k}" for k, v in ranked]
     return "\n".join(lines)
 
 

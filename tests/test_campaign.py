@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -80,8 +81,14 @@ def _history(path: Path) -> list[dict]:
 
 def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninterrupted_run(campaign, capsys):
     root = campaign
-    # the sweep gets SIGINT at 90 - 25 - 5 = 60 s: room to start and run a generation on a loaded CPU
-    assert _piece(root, 90, "out1", "--fresh") == 0
+    # the sweep gets SIGINT at 90 - 25 - 5 = 60 s: room to start and run a generation on a loaded CPU. The
+    # piece ignores SIGINT, as one started by `nohup ... &` does: its sweep must not inherit that (it ran on
+    # to the kill, and every generation since its last checkpoint was lost)
+    ignored = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        assert _piece(root, 90, "out1", "--fresh") == 0
+    finally:
+        signal.signal(signal.SIGINT, ignored)
     out1 = root / "out1"
     pack.check_limits(out1)
     assert sorted(p.name for p in out1.iterdir()) == ["figures.json", "piece.log", "progress.json", "progress.md",

@@ -10,6 +10,7 @@ starts only with `min_start_s` of box left and while the packed state stays with
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -19,7 +20,9 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 from mjx_biped.tools.campaign import pack, progress
@@ -132,9 +135,29 @@ def _start(p: Piece, s, who: str, record: dict) -> subprocess.Popen:
     out = open(log, "ab")  # noqa: SIM115 (closed when the child is reaped)
     out.write(f"$ {shlex.join(argv)}\n".encode())
     out.flush()
-    child = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    with _sigint_not_ignored():
+        child = subprocess.Popen(
+            argv, stdout=out, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"}
+        )
     child.log_file = out  # type: ignore[attr-defined]
     return child
+
+
+@contextlib.contextmanager
+def _sigint_not_ignored() -> Iterator[None]:
+    """SIGINT caught (by a no-op) instead of ignored while a child starts, so that the child starts with
+    SIGINT's default action (exec resets caught signals, and keeps ignored ones). A piece started in the
+    background by a shell without job control (`nohup ... &`, a batch job) ignores SIGINT; a sweep that
+    inherited that ran on past the deadline's SIGINT until it was killed, losing every generation since
+    its last checkpoint (tests/test_campaign.py)."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) != signal.SIG_IGN:
+        yield
+        return
+    signal.signal(signal.SIGINT, lambda signum, frame: None)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _reap(child: subprocess.Popen, record: dict, rc: int) -> None:
