@@ -3,14 +3,18 @@ checked without a rollout: a zero qpos0 starts every episode from the carry the 
 (bit for bit, as `simulate` builds it), and a controller padded to `SHORT_STAGES` (`pad_stages`) acts
 as the unpadded one, torques and stage state, bit for bit, through and past its stage switches."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 import sim_programs as sp
+from mujoco import mjx
 
 from mjx_biped.sim import controllers as ctl
-from mjx_biped.sim.episode import _start
+from mjx_biped.sim import disturbance
+from mjx_biped.sim.episode import _start, rollout
 
 
 def test_a_zero_start_pose_is_the_start_left_out(biped):
@@ -75,3 +79,24 @@ def test_pad_stages_refuses_what_it_would_change():
             sp.pad_stages(bad, sp.SHORT_STAGES)
     with pytest.raises(ValueError, match="cannot pad"):
         sp.pad_stages(ctl.staged([*two, ctl.manual_pd(), ctl.manual_pd()], [0.1, 0.1, 0.1, np.inf]), sp.SHORT_STAGES)
+
+
+def test_an_episode_program_holds_one_step_whatever_its_loops(biped):
+    """Every loop of an episode program runs the one step body (its first tick the start): the program
+    has the while loops of a bare scan of `mjx.step` (the scan and MJX's own) plus the chunk or frame
+    loop, whether or not the steps divide into chunks or frames. A second copy of the step (a start of
+    its own, a rest loop after the chunks) compiled MJX again: 9 loops where this finds 4."""
+    ctrls, pushes = sp._batch([ctl.manual_pd()] * 2, disturbance.impulse_sweep([0.0, 20.0], start=0.3), 2, 1)
+
+    def loops(f, *args) -> int:
+        return jax.jit(f).lower(*args).as_text().count("stablehlo.while")
+
+    data = jax.vmap(lambda _: mjx.make_data(biped.mx))(jnp.arange(2))
+    bare = loops(lambda b, d: jax.lax.scan(lambda d, _: (jax.vmap(lambda d: mjx.step(b.mx, d))(d), None), d, None,
+                                           length=5)[0], biped, data)  # fmt: skip
+    cases = {"chunks and a rest": (sp.SHORT, 1), "every step plainly": (sp.SHORT_PLAIN, 0),
+             "frames and a rest": (dataclasses.replace(sp.SHORT, record_every=40), 1)}  # fmt: skip
+    for name, (cfg, outer) in cases.items():
+        assert sp.SHORT.n_steps(biped.config.timestep) % 100 and 850 % 40  # both have a rest
+        got = loops(lambda b, c, p, cfg=cfg: rollout(b, c, p, cfg), biped, ctrls, pushes)
+        assert got == bare + outer, (name, got, bare)

@@ -6,6 +6,9 @@ time loops outside, the step vmapped inside. A fallen or diverged (NaN) episode 
 finite state and stops accumulating metrics: "fallen at that step", never an exception.
 Without a trajectory, time runs in chunks of `exit_chunk` steps while any episode of the
 batch is alive, so a population that has all fallen stops early (same metrics).
+Every loop of a program runs one body, `_step`, whose first tick is the start (the initial state's
+`mjx.forward`): a program compiles MJX's step once (a separate start and a rest loop after the
+chunks had compiled it three times; docs/perf-notes.md).
 """
 
 from __future__ import annotations
@@ -48,12 +51,16 @@ class _Carry:
 
 def initial_data(biped: Biped, qpos: jnp.ndarray | None = None, qvel: jnp.ndarray | None = None) -> mjx.Data:
     """MJX data at a pose (default standing), with positions computed."""
+    return mjx.forward(biped.mx, _state_data(biped, qpos, qvel))
+
+
+def _state_data(biped: Biped, qpos: jnp.ndarray | None, qvel: jnp.ndarray | None) -> mjx.Data:
     d = mjx.make_data(biped.mx)
     if qpos is not None:
         d = d.replace(qpos=jnp.asarray(qpos, d.qpos.dtype))
     if qvel is not None:
         d = d.replace(qvel=jnp.asarray(qvel, d.qvel.dtype))
-    return mjx.forward(biped.mx, d)
+    return d
 
 
 def _com(data: mjx.Data) -> jnp.ndarray:
@@ -84,7 +91,12 @@ def _fallen(biped: Biped, cfg: EpisodeConfig, d: mjx.Data, flight: jnp.ndarray) 
     return fell
 
 
-def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, c: _Carry) -> _Carry:
+def _step(
+    biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, c: _Carry, first: jnp.ndarray
+) -> _Carry:
+    """One tick: the start when `first` (the carry is `_unstarted`: its state's forward, no control and no
+    step), else one control step. Both share one `mjx.forward` call site, so a program compiles it once
+    (the start's own forward was a third of an episode program's compile: docs/perf-notes.md)."""
     dt = biped.config.timestep
     d, m = c.data, c.m
     t = d.time
@@ -103,7 +115,9 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
     )
     u, cstate = ctl.act(ctrl, c.cstate, x, t, touchdown)
     d_in, acting = apply_torques(biped, d, u, contacts, pushes.at(t, dt), foot_forces(biped, d))
-    d_new = mjx.step(biped.mx, d_in)  # its 7 x 7 Cholesky unrolled (small_linalg): no library calls
+    # mjx.step is forward then euler; its 7 x 7 Cholesky unrolled (small_linalg): no library calls
+    d_fwd = mjx.forward(biped.mx, _where(first, c.data, d_in))
+    d_new = mjx.euler(biped.mx, d_fwd)
     acting = jnp.where(jnp.isfinite(acting), acting, 0.0)  # NaN gains: the step diverges below
 
     finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
@@ -177,8 +191,13 @@ def _step(biped: Biped, ctrl: ctl.Controller, pushes: Push, cfg: EpisodeConfig, 
         flight_time=integ(m.flight_time, ~jnp.any(contacts)),
     )
     n_alive = c.n_alive + live
-    return _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, slip_anchor, acting, n_alive,
-                  pending)  # fmt: skip
+    stepped_c = _Carry(d_new, cstate, m, contacts_new, contacts, flight, feet_state, com, slip_anchor, acting,
+                       n_alive, pending)  # fmt: skip
+    return _where(first, _carry_at(biped, cfg, d_fwd, c.m.alive), stepped_c)
+
+
+def _where(pred: jnp.ndarray, a, b):
+    return jax.tree_util.tree_map(lambda x, y: jnp.where(pred, x, y), a, b)
 
 
 def _finish(c: _Carry) -> Metrics:
@@ -212,8 +231,8 @@ def _frame(biped: Biped, c: _Carry) -> Trajectory:
     )
 
 
-def _start(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: jnp.ndarray | None) -> _Carry:
-    """One episode's carry at t = 0."""
+def _unstarted(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: jnp.ndarray | None) -> _Carry:
+    """One episode's carry before its start tick: its initial state, nothing computed from it yet."""
     # a non-finite initial state is an episode fallen at t = 0, simulated from standing
     ok = jnp.bool_(True)
     if qpos0 is not None:
@@ -224,7 +243,17 @@ def _start(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: j
         qvel0 = jnp.where(ok, qvel0, 0.0)
     if qpos0 is None and cfg.start == "settled":  # a constant of the program: the model's, float64 rounded
         qpos0 = jnp.asarray(biped.settled_qpos, jnp.float32)
-    d = initial_data(biped, qpos0, qvel0)
+    return _carry_at(biped, cfg, _state_data(biped, qpos0, qvel0), ok)
+
+
+def _start(biped: Biped, cfg: EpisodeConfig, qpos0: jnp.ndarray | None, qvel0: jnp.ndarray | None) -> _Carry:
+    """The carry the start tick makes (outside a rollout: tests/test_sim_programs.py, test_settle.py)."""
+    c = _unstarted(biped, cfg, qpos0, qvel0)
+    return _carry_at(biped, cfg, mjx.forward(biped.mx, c.data), c.m.alive)
+
+
+def _carry_at(biped: Biped, cfg: EpisodeConfig, d: mjx.Data, ok: jnp.ndarray) -> _Carry:
+    """The carry at t = 0 from data `d` (after `mjx.forward`: positions and contact forces at the start)."""
     x = seed_state(d)
     com = _com(d)
     contacts = foot_contacts(biped, d)
@@ -265,37 +294,52 @@ def simulate(
     once every episode of it has fallen."""
     if qpos0 is None and qvel0 is None:  # every episode starts standing: one start, broadcast
         shape = jnp.shape(mapped(lambda ctrl, p, c: jnp.zeros(()))(ctrls, pushes, None))
-        c = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, shape + jnp.shape(a)), _start(biped, cfg, None, None))
+        c = _unstarted(biped, cfg, None, None)
+        c = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, shape + jnp.shape(a)), c)
     else:
-        c = mapped(lambda ctrl, p, qv: _start(biped, cfg, *qv))(ctrls, pushes, (qpos0, qvel0))
-    one = mapped(lambda ctrl, p, c: _step(biped, ctrl, p, cfg, c))
+        c = mapped(lambda ctrl, p, qv: _unstarted(biped, cfg, *qv))(ctrls, pushes, (qpos0, qvel0))
     finish = lambda c: mapped(lambda ctrl, p, c: _finish(c))(ctrls, pushes, c)  # noqa: E731
-    step = lambda c: one(ctrls, pushes, c)  # noqa: E731
-
-    def run(c: _Carry, n: int) -> _Carry:
-        if n == 0:
-            return c
-        return jax.lax.scan(lambda c, _: (step(c), None), c, None, length=n, unroll=min(cfg.unroll, n))[0]
-
     n = cfg.n_steps(biped.config.timestep)
+    ticks = n + 1  # tick 0 is the start (`_step`), ticks 1..n the steps
+
+    def run(jc: tuple[jnp.ndarray, _Carry], k: int, limit: jnp.ndarray | int | None) -> tuple[jnp.ndarray, _Carry]:
+        """k ticks from tick j; with a `limit`, those past it leave the carry as it is. One scan body in
+        every loop of the program: a second loop of steps (a rest after the chunks) compiled it again."""
+
+        def tick(jc: tuple[jnp.ndarray, _Carry], _: None) -> tuple[tuple[jnp.ndarray, _Carry], None]:
+            j, c = jc
+            first = j == 0
+            new = mapped(lambda ctrl, p, c: _step(biped, ctrl, p, cfg, c, first))(ctrls, pushes, c)
+            if limit is None:
+                return (j + 1, new), None
+            on = j <= limit
+            return (j + on.astype(jnp.int32), _where(on, new, c)), None
+
+        return jax.lax.scan(tick, jc, None, length=k, unroll=min(cfg.unroll, k))[0]
+
+    start = (jnp.int32(0), c)
     if cfg.record_every == 0 and 0 < cfg.exit_chunk < n:
-        # chunks while any episode of the batch is alive; the rest, if any, plainly
+        # chunks while any episode of the batch is alive (the first always: it holds the start)
         k = cfg.exit_chunk
-        more = lambda ic: (ic[0] < n // k) & jnp.any(ic[1].m.alive)  # noqa: E731
-        c = jax.lax.while_loop(more, lambda ic: (ic[0] + 1, run(ic[1], k)), (jnp.int32(0), c))[1]
-        return finish(run(c, n % k)), None
+        chunks = -(-ticks // k)
+        limit = n if ticks % k else None
+        more = lambda ic: (ic[0] < chunks) & ((ic[0] == 0) | jnp.any(ic[1][1].m.alive))  # noqa: E731
+        c = jax.lax.while_loop(more, lambda ic: (ic[0] + 1, run(ic[1], k, limit)), (jnp.int32(0), start))[1][1]
+        return finish(c), None
     if cfg.record_every == 0:
-        return finish(run(c, n)), None
+        return finish(run(start, ticks, None)[1]), None
+    # a frame after the start (the first outer tick runs only it) and after every k steps; a rest of
+    # n % k steps runs as one more outer tick whose frame is dropped
     k = cfg.record_every
     frame = mapped(lambda ctrl, p, c: _frame(biped, c))
-    first = frame(ctrls, pushes, c)
-    c, frames = jax.lax.scan(lambda c, _: (lambda c2: (c2, frame(ctrls, pushes, c2)))(run(c, k)), c, None,
-                             length=n // k)  # fmt: skip
-    c = run(c, n % k)
-    axis = jnp.ndim(first.time)  # frames stack after the batch axes
-    traj = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a[None], b]), first, frames)
-    traj = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, 0, axis), traj)
-    return finish(c), traj
+    outer = n // k + 1 + (n % k > 0)
+    jc, frames = jax.lax.scan(lambda jc, o: (lambda jc2: (jc2, frame(ctrls, pushes, jc2[1])))(
+        run(jc, k, jnp.minimum(o * k, n))), start, jnp.arange(outer, dtype=jnp.int32))  # fmt: skip
+    if n % k:
+        frames = jax.tree_util.tree_map(lambda a: a[:-1], frames)
+    axis = jnp.ndim(frames.time) - 1  # frames stack after the batch axes
+    traj = jax.tree_util.tree_map(lambda a: jnp.moveaxis(a, 0, axis), frames)
+    return finish(jc[1]), traj
 
 
 @functools.partial(jax.jit, static_argnames=("cfg",))
