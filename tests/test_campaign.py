@@ -39,7 +39,7 @@ PLAN = """
 name = "tiny"
 jobs = 1
 min_start_s = 1
-grace_s = 25
+grace_s = 10
 pack_s = 5
 figure_share = 0.5
 state_budget_mib = 1
@@ -81,12 +81,12 @@ def _history(path: Path) -> list[dict]:
 
 def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninterrupted_run(campaign, capsys):
     root = campaign
-    # the sweep gets SIGINT at 90 - 25 - 5 = 60 s: room to start and run a generation on a loaded CPU. The
+    # the sweep gets SIGINT at 40 - 10 - 5 = 25 s: room to start and run a generation on a loaded CPU. The
     # piece ignores SIGINT, as one started by `nohup ... &` does: its sweep must not inherit that (it ran on
     # to the kill, and every generation since its last checkpoint was lost)
     ignored = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        assert _piece(root, 90, "out1", "--fresh") == 0
+        assert _piece(root, 40, "out1", "--fresh") == 0
     finally:
         signal.signal(signal.SIGINT, ignored)
     out1 = root / "out1"
