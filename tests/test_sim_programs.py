@@ -96,7 +96,8 @@ def test_an_episode_program_holds_one_step_whatever_its_loops(biped):
                                            length=5)[0], biped, data)  # fmt: skip
     cases = {"chunks and a rest": (sp.SHORT, 1), "every step plainly": (sp.SHORT_PLAIN, 0),
              "frames and a rest": (dataclasses.replace(sp.SHORT, record_every=40), 1)}  # fmt: skip
+    n = sp.SHORT.n_steps(biped.config.timestep)
+    assert n % sp.SHORT.exit_chunk and n % 40  # the chunks and the frames both leave a rest
     for name, (cfg, outer) in cases.items():
-        assert sp.SHORT.n_steps(biped.config.timestep) % 100 and 850 % 40  # both have a rest
         got = loops(lambda b, c, p, cfg=cfg: rollout(b, c, p, cfg), biped, ctrls, pushes)
         assert got == bare + outer, (name, got, bare)
