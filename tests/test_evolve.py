@@ -44,10 +44,14 @@ def test_champion_stands_through_the_seed_push(full):
     # the champion alone, in fresh episodes (the genome decoded here, the model, pushes and objective
     # from the experiment, not from the run's logged JSON): it stands through the seed's push both ways
     genome = np.asarray(result.champion["genome"], np.float32)
-    with jax.default_device(jax.devices("cpu")[0]):  # where the run re-simulates its champions
-        fit, _, metrics, _ = champion_episodes(model.load(exp.biped), exp.encoder.decode(genome), exp.scenarios,
-                                               exp.objective, exp.log.record_every)  # fmt: skip
-    assert metrics.alive.shape == (2,) and bool(np.all(metrics.alive)) and not bool(np.any(metrics.diverged))
+
+    def alone():
+        with jax.default_device(jax.devices("cpu")[0]):  # where the run re-simulates its champions
+            return champion_episodes(model.load(exp.biped), exp.encoder.decode(genome), exp.scenarios,
+                                     exp.objective, exp.log.record_every, exp.starts)  # fmt: skip
+
+    fit, _, metrics, _ = e2e_configs.fresh_thread(alone)  # a fresh trace: the run's re-simulation program
+    assert metrics.alive.shape == (4,) and bool(np.all(metrics.alive)) and not bool(np.any(metrics.diverged))
     np.testing.assert_allclose(metrics.time_alive, exp.objective.episode.duration, rtol=1e-3)
     # the reported fitness is the champion alone, bit for bit (on the CPU, with the log's frames);
     # the GA's score beside it comes from a batch of its children, another XLA program: they agree to
@@ -66,8 +70,8 @@ def test_the_ga_scoring_function_scores_the_champion_alone(full):
     ctrl = jax.tree_util.tree_map(
         lambda a: a[None], exp.encoder.decode(np.asarray(result.champion["genome"], np.float32))
     )
-    fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective)
-    assert metrics.alive.shape == (1, 2) and bool(np.all(metrics.alive)) and not bool(np.any(metrics.diverged))
+    fit, terms, metrics = score_jit(model.load(exp.biped), ctrl, exp.scenarios, exp.objective, exp.starts)
+    assert metrics.alive.shape == (1, 4) and bool(np.all(metrics.alive)) and not bool(np.any(metrics.diverged))
     np.testing.assert_allclose(metrics.time_alive, exp.objective.episode.duration, rtol=1e-3)
     assert set(terms) == set(exp.objective.fitness.default_weights)
     assert float(fit[0]) == pytest.approx(result.champion["ga_fitness"], rel=1e-3)
@@ -102,7 +106,7 @@ def test_sinks_are_told_everything(full):
         assert r.resim.terms == {t: h[f"{t}_resim"][r.generation] for t in r.terms}
         assert r.best_ever_fitness == h["best_ever"][r.generation]
         np.testing.assert_array_equal(r.genome, result.history.champions[r.generation])
-        assert r.controller.K.shape == (1, 6, 12) and r.metrics["alive"].shape == (2,)  # 2 scenarios
+        assert r.controller.K.shape == (1, 6, 12) and r.metrics["alive"].shape == (4,)  # 2 pushes x 2 starts
         assert set(r.terms) == set(exp.objective.fitness.default_weights)
         assert r.stats["generation"] == r.generation and "steps_per_s" in r.stats
 

@@ -45,17 +45,22 @@ GAINS.append(GAINS[1])  # generation 2: the same champion again
 
 def make_spec() -> RunSpec:
     """The MJX end-to-end tests' experiment (data/e2e_stand.toml: 0.3 s episodes under the seed's push,
-    20 N s at 0.1 s, forwards and backwards) with the time weighted 5, as a run of its own: its champions'
-    episodes are the same program as tests/test_sweep_biped.py's second member's (compiled once a session)."""
+    20 N s at 0.1 s, forwards and backwards, from 2 drawn starts) with the time weighted 5, as a run of its
+    own: its champions' episodes are the same program as tests/test_sweep_biped.py's second member's
+    (compiled once a session)."""
     e2e = e2e_configs.stand(e2e_configs.TIME_5).spec()
-    return RunSpec("test-log", 7, e2e.biped, e2e.objective, e2e.scenarios, "pd", {"kd_max": 300.0}, GENE_NAMES)
+    return RunSpec(
+        "test-log", 7, e2e.biped, e2e.objective, e2e.scenarios, "pd", {"kd_max": 300.0}, GENE_NAMES, e2e.starts
+    )
 
 
 def make_record(g: int, spec: RunSpec, biped) -> ChampionRecord:
     kp, kd = GAINS[g % len(GAINS)]
     c = ctl.pd(kp, kd)
     with jax.default_device(jax.devices("cpu")[0]):  # as the logger's re-simulation: the same compiled program
-        out = evaluate.champion_episodes(biped, c, spec.scenarios, spec.objective, round(RECORD_DT / 0.001))
+        out = evaluate.champion_episodes(
+            biped, c, spec.scenarios, spec.objective, round(RECORD_DT / 0.001), spec.starts
+        )
     fit, terms, m, _ = jax.device_get(out)
     metrics = {k: np.asarray(getattr(m, k)) for k in m.__dataclass_fields__}
     stats = {"fitness_best": float(fit), "fitness_mean": float(fit) - 1.0 - g, "fitness_std": 0.5}
@@ -195,9 +200,9 @@ def test_log_holds_the_run_and_every_generation():
     duration = spec.objective.episode.duration  # 0.3 s
     assert g1.summary["gait"] == g1.champion["gait"] == frames.gait_dict(m, duration)
     got = g1.summary["gait"]
-    assert list(got) == list(gait.UNITS) and all(len(v) == 2 for v in got.values())
+    assert list(got) == list(gait.UNITS) and all(len(v) == 4 for v in got.values())  # 2 pushes x 2 starts
     stood = float(np.float32(duration))
-    assert got["time_to_fall"] == [stood, stood] and got["steps"] == [0.0, 0.0]  # it stands, it does not walk
+    assert got["time_to_fall"] == [stood] * 4 and got["steps"] == [0.0] * 4  # it stands, it does not walk
     assert got["torque_peak_ankle"] == [float(x) for x in np.maximum(m.torque_peak[:, 0], m.torque_peak[:, 3])]
     assert got["distance"] == [float(x) for x in m.com[:, 0] - m.com0[:, 0]] and got["torque_rms_hip"][0] > 0
     assert g1.summary["frames"] == round(duration / RECORD_DT) + 1
@@ -208,7 +213,7 @@ def test_log_holds_the_run_and_every_generation():
     assert log.get(2).summary["trajectory_generation"] == 1 and log.get(0).summary["trajectory_generation"] == 0
     assert log.get(2).summary["fitness"] == g1.summary["fitness"]
     traj = log.trajectories(2)
-    assert len(traj) == 2 and traj[0]["qpos"].shape == (g1.summary["frames"], 7)
+    assert len(traj) == 4 and traj[0]["qpos"].shape == (g1.summary["frames"], 7)
     assert np.abs(traj[0]["qpos"][-1]).max() > 1e-3  # the push moved it
 
 
@@ -252,7 +257,7 @@ def test_every_message_matches_its_schema():
             counts[topic] = counts.get(topic, 0) + 1
     frames = log.get(0).summary["frames"]
     assert counts[layout.SCENE] == counts[layout.TRANSFORMS] == counts["/s1/joints"] == 2 * frames  # gens 0 and 1
-    assert counts[layout.TRAJECTORY] == 4 and counts[layout.CHAMPION] == 3 and counts[layout.GENERATION_END] == 3
+    assert counts[layout.TRAJECTORY] == 2 * 4 and counts[layout.CHAMPION] == 3 and counts[layout.GENERATION_END] == 3
     schema_check.check(log.run, "mjx_biped.Run")
     scene = next(m for t, _, m in log.messages(0) if t == layout.SCENE)
     biped = {e["id"]: e for e in scene["entities"]}["s1/biped"]

@@ -115,7 +115,7 @@ def test_native_replay_is_within_tolerance(log):
     worst = max(np.abs(a["qpos"] - b["qpos"]).max() for a, b in zip(r.trajectories, log.trajectories(1), strict=True))
     # float32 MJX vs float64 native: close, but not the same program
     assert 0 < worst < replay_native.NATIVE_TOLERANCE["qpos"]
-    assert [s["alive"] for s in r.scenarios] == [True, True]
+    assert [s["alive"] for s in r.scenarios] == [True] * 4  # 2 pushes x 2 starts
 
 
 def test_native_window_ends_at_a_fall_or_a_contact_divergence():
@@ -140,7 +140,7 @@ def test_replay_cli(log, capsys, tmp_path):
     out = capsys.readouterr().out
     assert "scenario 1:" in out
     gait = [line for line in out.splitlines() if line.startswith("    gait: ")]
-    assert len(gait) == 2 and "0 steps, distance" in gait[0] and "torque peak ankle/knee/hip" in gait[0]
+    assert len(gait) == 4 and "0 steps, distance" in gait[0] and "torque peak ankle/knee/hip" in gait[0]
     # a scenario that stands says so once: no "time to fall" of the episode's length beside it
     assert "stands to the end" in out and "time to fall" not in out
     assert main(["replay", str(shared_log()), "--backend", "native", "--generation", "0"]) == 0

@@ -169,18 +169,18 @@ def test_damaged_starts_in_a_spec_name_the_field():
         spec_io.spec_from_dict(spec_io.loads(spec_io.dumps(d), "spec"))
 
 
-def test_a_run_from_fixed_starts_logs_and_replays_them(tmp_path):
-    # the shared end-to-end experiment from 2 drawn starts: every scenario's episodes start where the
-    # spec says, the champion's GA score reproduces alone, and replay gets the same bits
+def test_a_run_from_fixed_starts_logs_and_replays_them():
+    # the shared end-to-end run (data/e2e_stand.toml: 2 drawn starts): every scenario's episodes start
+    # where the spec says, the champion's GA score reproduces alone, and replay gets the same bits
     import e2e_configs
 
-    from mjx_biped.log import read_log
+    from mjx_biped.log import LOG_NAME, read_log
     from mjx_biped.tools import replay
 
-    exp = e2e_configs.stand("starts.count=2", "run.generations=2")
-    out = tmp_path / "run"
-    e2e_configs.run_stand(exp, out, sinks=[e2e_configs.logger(out, exp)])
-    log = read_log(out / "champions.mcap")
+    result, _ = e2e_configs.stand_run()
+    exp = e2e_configs.stand()
+    assert exp.starts.count == 2 and result.champion["reproduces"] is True
+    log = read_log(result.out_dir / LOG_NAME)
     spec = log.spec()
     assert spec.starts.count == 2 and spec.episodes == 4
     np.testing.assert_array_equal(np.asarray(spec.starts.qpos), np.asarray(exp.starts.qpos))

@@ -3,7 +3,7 @@
 State x = (qpos, qvel) (14, `model.QPOS_NAMES` twice), input u = the 6 seed torques
 [ankle_l, knee_l, hip_l, ankle_r, knee_r, hip_r] acting as `coords.apply_torques` applies
 them with both feet on the ground and no push (knee/hip through ctrl, ankles as calf
-torques about +y). A, B come from `jax.jacfwd` through `mjx.step` in float64; the native
+torques about +y). A, B come from forward-mode autodiff (vmapped JVPs) through `mjx.step` in float64; the native
 peer (`mujoco.mjd_transitionFD` plus central differences of `mj_step` for the ankle
 columns) is the cross-check. Standing straight needs no torque (every COM lies on the
 vertical through the ankles), so the equilibrium is qpos = 0 except root_z, which sinks
@@ -90,8 +90,13 @@ def _cold_start(biped: Biped) -> Biped:
 
 @jax.jit
 def _jacobian_and_step(biped: Biped, data: mjx.Data, z: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
-    # jitted once per process (~30 s CPU to compile; eager jacfwd costs twice that)
-    return jax.jacfwd(_mjx_step, argnums=2)(biped, data, z), _mjx_step(biped, data, z)
+    """(d step / d z, step(z)): one JVP per basis direction, vmapped, the step's value from the same JVPs.
+    `jacfwd` beside a call of the step held a second copy of it (compile on one core 42 -> 34 s, the same
+    bits: experiments/linearize_compile.py)."""
+    step = lambda z: _mjx_step(biped, data, z)  # noqa: E731
+    basis = jnp.eye(z.size, dtype=z.dtype)
+    nxt, columns = jax.vmap(lambda t: jax.jvp(step, (z,), (t,)), out_axes=(None, 0))(basis)
+    return columns.T, nxt
 
 
 def linearize(bcfg: BipedConfig, qpos0: np.ndarray | None = None) -> Linearization:
