@@ -63,7 +63,7 @@ def test_champion_stands_through_the_seed_push(full):
 
 def test_the_ga_scoring_function_scores_the_champion_alone(full):
     """`evaluate.score_jit` (the GA's `score`, jitted alone: a program of its own) on the champion under the
-    experiment's scenarios: it stands through both, and scores what the GA scored it, to float32
+    experiment's scenarios and starts: it stands through all 4 episodes, and scores what the GA scored it, to float32
     accumulation (the GA's batch of 16 is another XLA program)."""
     result, _ = full
     exp = e2e_configs.stand()
@@ -168,7 +168,9 @@ class _BoostedExperiment:
 
 @pytest.fixture(scope="module")
 def boosted(tmp_path_factory):
-    exp = e2e_configs.stand("run.generations=3")
+    # without perturbed starts (the shared experiment's 2 dropped): the one biped run end to end from the
+    # episode's own start, as experiments/default.toml runs (its population program is its own anyway)
+    exp = e2e_configs.stand("run.generations=3", "starts.count=0")
     out = tmp_path_factory.mktemp("runs") / "boosted"
     logger = e2e_configs.logger(out, exp, _Reusing)
     return exp, e2e_configs.run_stand(_BoostedExperiment(exp), out, sinks=[logger]), logger
@@ -177,9 +179,11 @@ def boosted(tmp_path_factory):
 def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys):
     exp, result, logger = boosted
     h = result.history.columns
+    assert exp.starts is None
     assert logger.reused and all(logger.reused)  # the run's re-simulation, written as it is
     assert h["reproduces"][0] == 1 and not h["reproduces"].all()  # a boosted child took over
     log = read_log(result.out_dir / LOG_NAME)
+    assert log.spec().starts is None and log.spec().episodes == 2  # the episode's own start, 2 pushes
     for g in range(exp.generations):
         gen = log.get(g)
         ok = bool(h["reproduces"][g])

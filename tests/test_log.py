@@ -194,7 +194,7 @@ def test_log_holds_the_run_and_every_generation():
     }
     assert g1.champion["genome"] == GAINS[1][0] + GAINS[1][1]
     assert set(g1.summary["metrics"]) == set(evaluate.Metrics.__dataclass_fields__)
-    # the gait metrics of the re-simulated (summary) and the GA's (champion) episodes, per scenario
+    # the gait metrics of the re-simulated (summary) and the GA's (champion) episodes, per episode
     rec = make_record(1, spec, model.load(spec.biped))
     m = evaluate.Metrics(**rec.metrics)
     duration = spec.objective.episode.duration  # 0.3 s
