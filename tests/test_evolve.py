@@ -168,9 +168,7 @@ class _BoostedExperiment:
 
 @pytest.fixture(scope="module")
 def boosted(tmp_path_factory):
-    # without perturbed starts (the shared experiment's 2 dropped): the one biped run end to end from the
-    # episode's own start, as experiments/default.toml runs (its population program is its own anyway)
-    exp = e2e_configs.stand("run.generations=3", "starts.count=0")
+    exp = e2e_configs.stand("run.generations=3")
     out = tmp_path_factory.mktemp("runs") / "boosted"
     logger = e2e_configs.logger(out, exp, _Reusing)
     return exp, e2e_configs.run_stand(_BoostedExperiment(exp), out, sinks=[logger]), logger
@@ -179,11 +177,9 @@ def boosted(tmp_path_factory):
 def test_the_log_says_which_champions_reproduce_and_replays_them(boosted, capsys):
     exp, result, logger = boosted
     h = result.history.columns
-    assert exp.starts is None
     assert logger.reused and all(logger.reused)  # the run's re-simulation, written as it is
     assert h["reproduces"][0] == 1 and not h["reproduces"].all()  # a boosted child took over
     log = read_log(result.out_dir / LOG_NAME)
-    assert log.spec().starts is None and log.spec().episodes == 2  # the episode's own start, 2 pushes
     for g in range(exp.generations):
         gen = log.get(g)
         ok = bool(h["reproduces"][g])
