@@ -27,6 +27,9 @@ from collections.abc import MutableMapping
 
 ISA_FLAG = "--xla_cpu_max_isa"
 YNN_FLAG = "--xla_cpu_experimental_ynn_fusion_type"
+# not pinned, recorded: XLA:CPU's fusion emitters (default on); off, the classic emitters compile an MJX
+# program in ~60 % of the time with other rounding (the test suite's setting: tests/conftest.py)
+EMITTERS_FLAG = "--xla_cpu_use_fusion_emitters"
 ONEDNN = "ONEDNN_MAX_CPU_ISA"
 # XLA flags pinned on x86-64 (both exist in jaxlib 0.10.2 and 0.11.2; an unknown flag aborts XLA) ...
 PINNED = {ISA_FLAG: "AVX2", YNN_FLAG: ""}
@@ -91,6 +94,7 @@ def pin(environ: MutableMapping[str, str] = os.environ, machine: str | None = No
         machine=machine,
         cpu_isa=isa,
         ynn_fusions="off" if xla.get(YNN_FLAG, "on") == "" else "on",
+        fusion_emitters="off" if xla.get(EMITTERS_FLAG, "true").lower() in ("false", "0") else "on",
         onednn_isa=_env(environ, ONEDNN) or "host",
         pinned_by=_who(x86, len(ours), len(PINNED) + len(ENV_PINNED)),
         effective="no: JAX's backends started before mjx_biped was imported" if _backends_started() else "yes",
@@ -107,6 +111,7 @@ def _who(x86: bool, ours: int, every: int) -> str:
 def setting() -> dict[str, str]:
     """What decides XLA:CPU's bits in this process: machine (the architecture), cpu_isa (the
     instruction set pinned, `host` when none), ynn_fusions (on: library kernels picked per CPU),
+    fusion_emitters (XLA's own code generators: `on`, its default, or `off`, the classic ones),
     onednn_isa (oneDNN's kernels for the dots XLA does not fuse; `host` when not pinned), pinned_by,
     and effective ("no: ..." when JAX's backends had started before `pin`: the host's code stands)."""
     if not _state:

@@ -25,7 +25,9 @@ SIM_MODULES = ("mjx_biped.sim.model", "mjx_biped.sim.coords", "mjx_biped.sim.con
 # what decides the bits of a program's results, besides the code and the inputs: the packages that
 # compile and simulate, XLA:CPU's code generation (`cpu_codegen`), and the device it runs on
 BITS_PACKAGES = ("jax", "jaxlib", "mujoco", "mujoco-mjx")
-CPU_KEYS = ("cpu_machine", "cpu_isa", "cpu_ynn_fusions", "cpu_onednn_isa", "cpu_pin_effective")
+CPU_KEYS = ("cpu_machine", "cpu_isa", "cpu_ynn_fusions", "cpu_fusion_emitters", "cpu_onednn_isa", "cpu_pin_effective")
+# what a record written before a key was recorded ran under: XLA's default (nothing mjx-biped set)
+BEFORE_RECORDED = {"cpu_fusion_emitters": "on"}
 # gpu_deterministic_ops: recorded for GPU programs only; off, two runs on one GPU part in the last
 # bits of reductions' sums (measured on an H100, docs/reproducibility.md)
 GPU_KEYS = ("gpu_deterministic_ops",)
@@ -63,7 +65,8 @@ def bits(device=None) -> dict[str, str]:
     cpu = cpu_codegen.setting()
     versions = package_versions()
     out = {"platform": d.platform, "device_kind": d.device_kind, "cpu_machine": cpu["machine"],
-           "cpu_isa": cpu["cpu_isa"], "cpu_ynn_fusions": cpu["ynn_fusions"], "cpu_onednn_isa": cpu["onednn_isa"],
+           "cpu_isa": cpu["cpu_isa"], "cpu_ynn_fusions": cpu["ynn_fusions"],
+           "cpu_fusion_emitters": cpu["fusion_emitters"], "cpu_onednn_isa": cpu["onednn_isa"],
            "cpu_pin_effective": cpu["effective"]}  # fmt: skip
     if d.platform == "gpu":
         out["gpu_deterministic_ops"] = gpu_deterministic_ops()
@@ -76,15 +79,25 @@ def gpu_deterministic_ops() -> str:
     return "on" if value.lower() in ("true", "1") else "off"
 
 
+def with_defaults(recorded: dict) -> dict:
+    """`recorded` bits with `BEFORE_RECORDED` filled in where a CPU setting was recorded without them."""
+    if "cpu_machine" not in recorded:
+        return dict(recorded)
+    return {**BEFORE_RECORDED, **recorded}
+
+
 def differences(recorded: dict, now: dict, keys: tuple[str, ...] = BITS_KEYS) -> list[str]:
-    """`key: recorded -> now` for each of `keys` that differs (`unrecorded` where `recorded` lacks it)."""
+    """`key: recorded -> now` for each of `keys` that differs (`unrecorded` where `recorded` lacks it;
+    a key recorded only later counts at its `BEFORE_RECORDED` value)."""
+    recorded = with_defaults(recorded)
     return [f"{k}: {recorded.get(k, 'unrecorded')} -> {now.get(k, 'unrecorded')}" for k in keys
             if str(recorded.get(k, "unrecorded")) != str(now.get(k, "unrecorded"))]  # fmt: skip
 
 
 def recorded_bits(metadata: dict) -> dict[str, str]:
-    """The `bits()` an MCAP log's metadata records ({} for a log written before them)."""
-    return {k[len(BITS_PREFIX) :]: v for k, v in metadata.items() if k.startswith(BITS_PREFIX)}
+    """The `bits()` an MCAP log's metadata records ({} for a log written before them; `BEFORE_RECORDED`
+    for a key recorded only later)."""
+    return with_defaults({k[len(BITS_PREFIX) :]: v for k, v in metadata.items() if k.startswith(BITS_PREFIX)})
 
 
 def run_bits(ga_device=None) -> dict[str, dict[str, str]]:

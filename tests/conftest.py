@@ -5,12 +5,18 @@ import os
 import shutil
 import tempfile
 
-import jax
-import pytest
+import suite_codegen
 
-import mjx_biped  # noqa: F401  before any JAX backend starts: it pins XLA:CPU's code generation (cpu_codegen)
-from mjx_biped.run import loop as run_loop
-from mjx_biped.sim import model
+# XLA:CPU's classic emitters for the suite's programs (tests/suite_codegen.py says why, and which checks
+# run under the shipped ones), before JAX starts and before mjx_biped records the setting
+SUITE_CODEGEN = suite_codegen.choose(os.environ)
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
+
+import mjx_biped  # noqa: E402, F401  before any JAX backend starts: it pins XLA:CPU's code generation (cpu_codegen)
+from mjx_biped.run import loop as run_loop  # noqa: E402
+from mjx_biped.sim import model  # noqa: E402
 
 # Compiled programs shared within the test session: XLA's persistent compilation cache in a fresh folder
 # of this session's (never the user's), for programs that take 2 s or more to compile (the MJX ones:

@@ -4,10 +4,12 @@ bit for bit on any x86-64 CPU with AVX2: each champion log records it, and so do
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import jax
 import pytest
+import suite_codegen
 
 from mjx_biped import cpu_codegen, provenance
 from mjx_biped.log import read_log
@@ -46,13 +48,25 @@ def test_every_committed_run_folder_records_the_pinned_setting():
         assert (path.parent / "config.toml").read_text().startswith(provenance.CONFIG_HEADER), path
 
 
+_SHIPPED_BITS = """
+import json
+import jax
+from mjx_biped import provenance
+print("RESULT " + json.dumps(provenance.bits(jax.devices("cpu")[0])))
+"""
+
+
 def test_the_setting_a_log_records_is_what_replay_here_compares_with():
-    """On an x86-64 CPU with AVX2, under the logs' versions, nothing differs: replay is bit for bit."""
+    """On an x86-64 CPU with AVX2, under the logs' versions, nothing differs from what users run (a child
+    process under the shipped code generation): replay is bit for bit. The suite's own setting
+    (tests/suite_codegen.py) differs in the emitters alone, which replay here says."""
     if cpu_codegen.setting()["machine"] not in cpu_codegen.X86:
         pytest.skip("not x86-64")
-    here = provenance.bits(jax.devices("cpu")[0])
     logged = provenance.recorded_bits(read_log(RESULTS / "study" / "eval" / "manual_pd" / "champions.mcap").metadata)
+    here = provenance.bits(jax.devices("cpu")[0])
     versions = [k for k in provenance.BITS_PACKAGES if logged[k] != here[k]]
     if versions:
         pytest.skip(f"other versions here: {versions}")
-    assert provenance.differences(logged, here) == []
+    assert provenance.differences(logged, suite_codegen.run_shipped(_SHIPPED_BITS)) == []
+    emitters = {"shipped": [], "classic": ["cpu_fusion_emitters: on -> off"]}[os.environ[suite_codegen.VARIABLE]]
+    assert provenance.differences(logged, here) == emitters

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import e2e_configs
 import pytest
+import suite_codegen
 
 from mjx_biped import cpu_codegen, provenance
 
@@ -67,15 +68,30 @@ def test_a_pin_after_jax_started_is_recorded_as_not_in_effect(saved_state, monke
 
 
 def test_this_process_runs_pinned():
-    """conftest imports mjx_biped before any JAX backend starts: the suite runs what users run."""
+    """conftest imports mjx_biped before any JAX backend starts: the suite runs the pin users run, with the
+    emitters tests/suite_codegen.py chose, and records them."""
     s = cpu_codegen.setting()
     if s["machine"] not in cpu_codegen.X86:
         pytest.skip("not x86-64: nothing is pinned")
     assert s["effective"] == "yes" and s["cpu_isa"].startswith("AVX2") and s["ynn_fusions"] == "off"
     assert "--xla_cpu_max_isa=AVX2" in os.environ["XLA_FLAGS"] and os.environ["ONEDNN_MAX_CPU_ISA"] == "AVX2"
+    emitters = {"classic": "off", "shipped": "on"}[os.environ[suite_codegen.VARIABLE]]
     b = provenance.bits()
-    want = {"cpu_isa": s["cpu_isa"], "cpu_ynn_fusions": "off", "cpu_onednn_isa": "AVX2", "cpu_pin_effective": "yes"}
+    want = {"cpu_isa": s["cpu_isa"], "cpu_ynn_fusions": "off", "cpu_fusion_emitters": emitters,
+            "cpu_onednn_isa": "AVX2", "cpu_pin_effective": "yes"}  # fmt: skip
     assert {k: b[k] for k in want} == want
+
+
+def test_the_emitters_are_read_from_xla_flags_and_a_record_without_them_ran_the_default(saved_state):
+    assert suite_codegen.CLASSIC.partition("=")[0] == cpu_codegen.EMITTERS_FLAG
+    for flags, want in [("", "on"), (suite_codegen.CLASSIC, "off"), (f"{cpu_codegen.EMITTERS_FLAG}=0", "off"),
+                        (f"{cpu_codegen.EMITTERS_FLAG}=true", "on"), (cpu_codegen.EMITTERS_FLAG, "on")]:  # fmt: skip
+        assert cpu_codegen.pin({"XLA_FLAGS": flags}, machine="x86_64")["fusion_emitters"] == want, flags
+    old = {k: v for k, v in provenance.bits().items() if k != "cpu_fusion_emitters"}  # a log of before the key
+    assert provenance.with_defaults(old)["cpu_fusion_emitters"] == "on"
+    assert provenance.differences(old, {**old, "cpu_fusion_emitters": "on"}) == []
+    assert provenance.differences(old, {**old, "cpu_fusion_emitters": "off"}) == ["cpu_fusion_emitters: on -> off"]
+    assert provenance.with_defaults({}) == {}  # a log that records no setting at all stays one
 
 
 _STEPS = r"""

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import jax
 import numpy as np
 import pytest
+import suite_codegen
 import tomllib
 
-from mjx_biped.log import read_log
-from mjx_biped.tools import replay
 from mjx_biped.tools.study import rows, table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -39,17 +37,31 @@ def test_every_row_is_evaluated(in_repo):
             assert table.fixed_member(STUDY, row) is not None, f"{row.key}: no fixed-seed member"
 
 
-def test_an_evaluation_log_replays_bit_identically(in_repo):
+_REPLAY_EVAL = """
+import json
+import jax
+from mjx_biped.log import read_log
+from mjx_biped.tools import replay
+from mjx_biped.tools.study import table
+path = "results/study/eval/manual_pd/champions.mcap"
+log = read_log(path)
+r = replay.replay(log, None, "mjx")
+same = replay.setting_differences(log, jax.devices("cpu")[0]) == []
+print("RESULT " + json.dumps({"ok": bool(r.ok), "checks": str(r.checks), "exact": bool(r.exact), "same": same,
+      "why": r.why, "alive": [bool(s["alive"]) for s in r.scenarios],
+      "curve": [bool(a) for a in table.stand_outcome(path)["curve"]["alive"]]}))
+"""
+
+
+def test_an_evaluation_log_replays_bit_identically():
     """The table's standing numbers are the log's re-simulation, and replay rebuilds them from the log alone:
     bit for bit on any x86-64 CPU with AVX2 under the log's versions (docs/reproducibility.md), within
-    tolerance and with the same outcomes under others (then replay says which)."""
-    log = read_log(STUDY / "eval" / "manual_pd" / "champions.mcap")
-    r = replay.replay(log, None, "mjx")
-    assert r.ok, r.checks
-    same = replay.setting_differences(log, jax.devices("cpu")[0]) == []
-    assert r.exact == same and (same or r.why), r.why
-    ev = table.stand_outcome(STUDY / "eval" / "manual_pd" / "champions.mcap")
-    assert [s["alive"] for s in r.scenarios] == ev["curve"]["alive"]
+    tolerance and with the same outcomes under others (then replay says which). Under the shipped code
+    generation, in a child process (the suite's own: tests/suite_codegen.py)."""
+    r = suite_codegen.run_shipped(_REPLAY_EVAL)
+    assert r["ok"], r["checks"]
+    assert r["exact"] == r["same"] and (r["same"] or r["why"]), r["why"]
+    assert r["alive"] == r["curve"]
 
 
 def test_largest_push_stops_at_the_first_fall():

@@ -30,7 +30,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"mjx-biped {__version__}  jax {jax.__version__}  mujoco {mujoco.__version__}")
     print(f"devices: {', '.join(f'{x.platform}:{x.device_kind}' for x in jax.devices())}")
     c = cpu_codegen.setting()  # what decides a CPU run's bits (docs/reproducibility.md)
-    print(f"XLA:CPU: {c['machine']}, instruction set {c['cpu_isa']}, YNNPACK fusions {c['ynn_fusions']}, oneDNN "
+    print(f"XLA:CPU: {c['machine']}, instruction set {c['cpu_isa']}, YNNPACK fusions {c['ynn_fusions']}, fusion "
+          f"emitters {c['fusion_emitters']}, oneDNN "
           f"{c['onednn_isa']} (pinned by {c['pinned_by']}; in effect: {c['effective']})")  # fmt: skip
     print(f"timestep {cfg.timestep} s, solver {cfg.solver} x{cfg.iterations}, foot friction {cfg.friction}, "
           f"ankle limit {cfg.ankle_limit if cfg.ankle_limited else 'none'} N m")  # fmt: skip

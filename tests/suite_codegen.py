@@ -1,0 +1,71 @@
+"""The test suite's XLA:CPU code generation, chosen before JAX starts (tests/conftest.py).
+
+Nearly all of the suite's time is XLA compiling MJX programs. XLA:CPU's classic emitters
+(`--xla_cpu_use_fusion_emitters=false`) compile one in about 60 % of the time of its fusion emitters,
+which mjx-biped ships with (its default), and round some operations differently: the same physics in
+other last bits (docs/perf-notes.md). So the suite runs under the classic emitters: its checks
+compare runs of one process (a champion's re-simulation with its evaluation, a resume with the run,
+a log with its replay) or outcomes with tolerances, and none of them depends on the rounding. The
+checks of the shipped bits (a committed log replays bit for bit; the pin makes the bits the CPU's
+choice no more: tests/test_cpu_codegen.py) run in child processes under `shipped_env`. Every
+process the suite starts otherwise inherits the classic setting.
+
+`MJX_BIPED_TEST_CODEGEN=shipped python3 -m pytest` runs the whole suite under the shipped setting.
+"""
+
+from __future__ import annotations
+
+import shlex
+from collections.abc import Mapping, MutableMapping
+
+VARIABLE = "MJX_BIPED_TEST_CODEGEN"
+CLASSIC = "--xla_cpu_use_fusion_emitters=false"  # `mjx_biped.cpu_codegen.EMITTERS_FLAG`, off
+
+
+def _without_emitters_flag(flags: str) -> str:
+    name = CLASSIC.partition("=")[0]
+    return " ".join(t for t in shlex.split(flags) if t.partition("=")[0] != name)
+
+
+def choose(environ: MutableMapping[str, str]) -> str:
+    """Add `CLASSIC` to `environ["XLA_FLAGS"]` unless `VARIABLE` says `shipped`; returns the choice.
+    Before mjx_biped is imported (its pin records the setting) and before JAX starts a backend."""
+    choice = environ.get(VARIABLE, "classic")
+    if choice not in ("classic", "shipped"):
+        raise SystemExit(f"{VARIABLE}={choice!r}: expected classic or shipped")
+    environ[VARIABLE] = choice  # what the suite's tests and child processes read
+    if choice == "classic" and CLASSIC not in shlex.split(environ.get("XLA_FLAGS", "")):
+        environ["XLA_FLAGS"] = " ".join(filter(None, [environ.get("XLA_FLAGS", "").strip(), CLASSIC]))
+    return choice
+
+
+def shipped_env(environ: Mapping[str, str]) -> dict[str, str]:
+    """`environ` for a child process that runs what users run: the emitters flag taken out."""
+    env = dict(environ)
+    flags = _without_emitters_flag(env.get("XLA_FLAGS", ""))
+    if flags:
+        env["XLA_FLAGS"] = flags
+    else:
+        env.pop("XLA_FLAGS", None)
+    env[VARIABLE] = "shipped"
+    return env
+
+
+def run_shipped(code: str, timeout: float = 600) -> dict:
+    """Run `code` (which prints one line `RESULT <json>`) in a child Python under the shipped setting,
+    with the test session's compile cache (programs of the shipped setting have keys of their own)."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import e2e_configs
+
+    root = Path(__file__).resolve().parents[1]
+    env = shipped_env(os.environ)
+    env.update(JAX_PLATFORMS="cpu", PYTHONPATH=os.pathsep.join([str(root), str(root / "tests")]))
+    p = subprocess.run([sys.executable, "-c", e2e_configs.SESSION_CACHE + code], env=env, cwd=root,
+                       capture_output=True, text=True, timeout=timeout)  # fmt: skip
+    assert p.returncode == 0, p.stderr[-3000:]
+    return json.loads(next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT "))[7:])
