@@ -87,9 +87,9 @@ def with_defaults(recorded: dict) -> dict:
 
 
 def differences(recorded: dict, now: dict, keys: tuple[str, ...] = BITS_KEYS) -> list[str]:
-    """`key: recorded -> now` for each of `keys` that differs (`unrecorded` where `recorded` lacks it;
-    a key recorded only later counts at its `BEFORE_RECORDED` value)."""
-    recorded = with_defaults(recorded)
+    """`key: recorded -> now` for each of `keys` that differs (`unrecorded` where a side lacks it; a key
+    recorded only later counts at its `BEFORE_RECORDED` value on either side)."""
+    recorded, now = with_defaults(recorded), with_defaults(now)
     return [f"{k}: {recorded.get(k, 'unrecorded')} -> {now.get(k, 'unrecorded')}" for k in keys
             if str(recorded.get(k, "unrecorded")) != str(now.get(k, "unrecorded"))]  # fmt: skip
 

@@ -1,16 +1,19 @@
 """The test suite's XLA:CPU code generation, chosen before JAX starts (tests/conftest.py).
 
 Nearly all of the suite's time is XLA compiling MJX programs. XLA:CPU's classic emitters
-(`--xla_cpu_use_fusion_emitters=false`) compile one in about 60 % of the time of its fusion emitters,
-which mjx-biped ships with (its default), and round some operations differently: the same physics in
-other last bits (docs/perf-notes.md). So the suite runs under the classic emitters: its checks
-compare runs of one process (a champion's re-simulation with its evaluation, a resume with the run,
-a log with its replay) or outcomes with tolerances, and none of them depends on the rounding. The
-checks of the shipped bits (a committed log replays bit for bit; the pin makes the bits the CPU's
-choice no more: tests/test_cpu_codegen.py) run in child processes under `shipped_env`. Every
-process the suite starts otherwise inherits the classic setting.
-
-`MJX_BIPED_TEST_CODEGEN=shipped python3 -m pytest` runs the whole suite under the shipped setting.
+(`--xla_cpu_use_fusion_emitters=false`, a flag of jaxlib 0.10.2 and 0.11.2) compile one in about 60 %
+of the time of its fusion emitters, which mjx-biped ships with (XLA's default), and round some
+operations differently: the same physics in other last bits (docs/perf-notes.md, "The suite under
+XLA's classic emitters"). So the suite runs under the classic emitters. Its checks compare outcomes
+with thresholds and tolerances, or two computations of one process with each other (a champion's
+re-simulation with its evaluation, a resume with the run, a log with its replay, an early-exit
+episode with the scanned one, a padded controller with the unpadded): those equalities then hold
+under the classic emitters, and under the shipped ones only where `MJX_BIPED_TEST_CODEGEN=shipped
+python3 -m pytest` (the whole suite under the shipped setting, ~14 min on 2 cores) shows it. The
+checks of shipped bits against committed files (a committed log replays bit for bit, the committed
+setting is the shipped one), of the pin (tests/test_cpu_codegen.py's probes, which drop XLA_FLAGS)
+and of sharded and distributed runs against one device (tests/test_sweep_run.py) run in child
+processes under the shipped setting. Every other process the suite starts inherits the classic one.
 """
 
 from __future__ import annotations
@@ -34,7 +37,10 @@ def choose(environ: MutableMapping[str, str]) -> str:
     if choice not in ("classic", "shipped"):
         raise SystemExit(f"{VARIABLE}={choice!r}: expected classic or shipped")
     environ[VARIABLE] = choice  # what the suite's tests and child processes read
-    if choice == "classic" and CLASSIC not in shlex.split(environ.get("XLA_FLAGS", "")):
+    given = [t for t in shlex.split(environ.get("XLA_FLAGS", "")) if t.partition("=")[0] == CLASSIC.partition("=")[0]]
+    if choice == "shipped" and given:
+        raise SystemExit(f"{VARIABLE}=shipped, but XLA_FLAGS sets {given[-1]}: take it out")
+    if choice == "classic" and CLASSIC not in given:
         environ["XLA_FLAGS"] = " ".join(filter(None, [environ.get("XLA_FLAGS", "").strip(), CLASSIC]))
     return choice
 

@@ -16,7 +16,7 @@ def test_a_child_run_reports_its_summary_and_fills_the_cache(tmp_path):
     tests/test_program_cache.py)."""
     toy = tmp_path / "toy.toml"
     toy.write_text(TOY)
-    # as a user runs it (conftest turns the program cache off for the suite); every compile goes into
+    # the program cache on, as a user runs it (conftest turns it off for the suite); every compile goes into
     # XLA's cache (JAX's default keeps only those of 1 s or more, and the toy's may be quicker)
     on = {"MJX_BIPED_PROGRAM_CACHE": "on", "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
     first = bench_figures.evolve(str(toy), tmp_path / "a", TINY, tmp_path / "cache", False, 600, env=on)

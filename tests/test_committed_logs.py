@@ -17,8 +17,8 @@ from mjx_biped.log import read_log
 RESULTS = Path(__file__).parent.parent / "results"
 # run folders made on a GPU before the setting was recorded (a GPU is needed to make them again)
 BEFORE_THE_PIN = {"runs/stand_ga_pd_h100"}
-PINNED = {"cpu_machine": "x86_64", "cpu_isa": "AVX2", "cpu_ynn_fusions": "off", "cpu_onednn_isa": "AVX2",
-          "cpu_pin_effective": "yes"}  # fmt: skip
+PINNED = {"cpu_machine": "x86_64", "cpu_isa": "AVX2", "cpu_ynn_fusions": "off", "cpu_fusion_emitters": "on",
+          "cpu_onednn_isa": "AVX2", "cpu_pin_effective": "yes"}  # fmt: skip
 
 
 def _logs() -> list[Path]:
@@ -44,7 +44,8 @@ def test_every_committed_run_folder_records_the_pinned_setting():
     for path in _summaries():
         bits = json.loads(path.read_text()).get("bits")
         assert bits, f"{path}: no bits"
-        assert {k: bits["resim"].get(k) for k in PINNED} == PINNED, path
+        resim = provenance.with_defaults(bits["resim"])
+        assert {k: resim.get(k) for k in PINNED} == PINNED, path
         assert (path.parent / "config.toml").read_text().startswith(provenance.CONFIG_HEADER), path
 
 

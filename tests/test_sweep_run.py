@@ -25,6 +25,7 @@ from pathlib import Path
 import jax
 import numpy as np
 import pytest
+import suite_codegen
 from test_run_loop import assert_same_run, deterministic
 
 from mjx_biped.cli.main import main
@@ -430,7 +431,7 @@ def test_dry_run_lists_members_and_programs(tmp_path, capsys, no_compile):
 
 
 def _subprocess_env(devices: int) -> dict:
-    env = dict(os.environ)
+    env = suite_codegen.shipped_env(os.environ)  # what users run: their bits are the promise checked
     env["XLA_FLAGS"] = f"{env.get('XLA_FLAGS', '')} --xla_force_host_platform_device_count={devices}".strip()
     env["JAX_PLATFORMS"] = "cpu"
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT), *filter(None, [env.get("PYTHONPATH")])])
