@@ -59,3 +59,10 @@ def _free_compiled_programs():
     yield
     run_loop.clear_programs()
     jax.clear_caches()
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The longest modules first (tests/module_seconds.py says why); every worker orders alike."""
+    import module_seconds
+
+    items[:] = [items[i] for i in module_seconds.order([it.nodeid for it in items], module_seconds.load())]
