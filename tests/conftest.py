@@ -9,7 +9,7 @@ import suite_codegen
 
 # XLA:CPU's classic emitters for the suite's programs (tests/suite_codegen.py says why, and which checks
 # run under the shipped ones), before JAX starts and before mjx_biped records the setting
-SUITE_CODEGEN = suite_codegen.choose(os.environ)
+suite_codegen.choose(os.environ)
 
 import jax  # noqa: E402
 import pytest  # noqa: E402

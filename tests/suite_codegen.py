@@ -9,7 +9,7 @@ with thresholds and tolerances, or two computations of one process with each oth
 re-simulation with its evaluation, a resume with the run, a log with its replay, an early-exit
 episode with the scanned one, a padded controller with the unpadded): those equalities then hold
 under the classic emitters, and under the shipped ones only where `MJX_BIPED_TEST_CODEGEN=shipped
-python3 -m pytest` (the whole suite under the shipped setting, ~14 min on 2 cores) shows it. The
+python3 -m pytest` (the whole suite under the shipped setting, 12 min 49 s on 2 cores) shows it. The
 checks of shipped bits against committed files (a committed log replays bit for bit, the committed
 setting is the shipped one), of the pin (tests/test_cpu_codegen.py's probes, which drop XLA_FLAGS)
 and of sharded and distributed runs against one device (tests/test_sweep_run.py) run in child
@@ -25,9 +25,8 @@ VARIABLE = "MJX_BIPED_TEST_CODEGEN"
 CLASSIC = "--xla_cpu_use_fusion_emitters=false"  # `mjx_biped.cpu_codegen.EMITTERS_FLAG`, off
 
 
-def _without_emitters_flag(flags: str) -> str:
-    name = CLASSIC.partition("=")[0]
-    return " ".join(t for t in shlex.split(flags) if t.partition("=")[0] != name)
+def _is_emitters_flag(token: str) -> bool:
+    return token.partition("=")[0] == CLASSIC.partition("=")[0]
 
 
 def choose(environ: MutableMapping[str, str]) -> str:
@@ -37,7 +36,7 @@ def choose(environ: MutableMapping[str, str]) -> str:
     if choice not in ("classic", "shipped"):
         raise SystemExit(f"{VARIABLE}={choice!r}: expected classic or shipped")
     environ[VARIABLE] = choice  # what the suite's tests and child processes read
-    given = [t for t in shlex.split(environ.get("XLA_FLAGS", "")) if t.partition("=")[0] == CLASSIC.partition("=")[0]]
+    given = [t for t in shlex.split(environ.get("XLA_FLAGS", "")) if _is_emitters_flag(t)]
     if choice == "shipped" and given:
         raise SystemExit(f"{VARIABLE}=shipped, but XLA_FLAGS sets {given[-1]}: take it out")
     if choice == "classic" and CLASSIC not in given:
@@ -48,7 +47,7 @@ def choose(environ: MutableMapping[str, str]) -> str:
 def shipped_env(environ: Mapping[str, str]) -> dict[str, str]:
     """`environ` for a child process that runs what users run: the emitters flag taken out."""
     env = dict(environ)
-    flags = _without_emitters_flag(env.get("XLA_FLAGS", ""))
+    flags = " ".join(t for t in shlex.split(env.get("XLA_FLAGS", "")) if not _is_emitters_flag(t))
     if flags:
         env["XLA_FLAGS"] = flags
     else:
@@ -60,7 +59,6 @@ def shipped_env(environ: Mapping[str, str]) -> dict[str, str]:
 def run_shipped(code: str, timeout: float = 600) -> dict:
     """Run `code` (which prints one line `RESULT <json>`) in a child Python under the shipped setting,
     with the test session's compile cache (programs of the shipped setting have keys of their own)."""
-    import json
     import os
     import subprocess
     import sys
@@ -74,4 +72,11 @@ def run_shipped(code: str, timeout: float = 600) -> dict:
     p = subprocess.run([sys.executable, "-c", e2e_configs.SESSION_CACHE + code], env=env, cwd=root,
                        capture_output=True, text=True, timeout=timeout)  # fmt: skip
     assert p.returncode == 0, p.stderr[-3000:]
-    return json.loads(next(ln for ln in p.stdout.splitlines() if ln.startswith("RESULT "))[7:])
+    return result(p.stdout)
+
+
+def result(stdout: str) -> dict:
+    """The JSON of a child's `RESULT <json>` line."""
+    import json
+
+    return json.loads(next(ln for ln in stdout.splitlines() if ln.startswith("RESULT "))[7:])

@@ -3,7 +3,6 @@ XLA_FLAGS, what a user's own flags keep, what a run records, and that the settin
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -143,7 +142,7 @@ def _probes(*settings: tuple[str | None, dict[str, str | None], bool]) -> list[d
     for p in procs:
         stdout, stderr = p.communicate(timeout=600)
         assert p.returncode == 0, stderr[-2000:]
-        out.append(json.loads(next(ln for ln in stdout.splitlines() if ln.startswith("RESULT "))[7:]))
+        out.append(suite_codegen.result(stdout))
     return out
 
 
