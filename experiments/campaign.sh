@@ -11,4 +11,4 @@ BOX=${1:?usage: experiments/campaign.sh BOX_SECONDS}
 OUT=${OUT:-/tmp/campaign_out}
 export PYTHONUNBUFFERED=1 XLA_PYTHON_CLIENT_PREALLOCATE=false
 mkdir -p "$OUT"
-python3 -m mjx_biped.tools.campaign piece "$BOX" --out "$OUT" ${FRESH:+--fresh} ${PLAN:+--plan "$PLAN"}
+python3 -m mjx_biped.tools.campaign ${PLAN:+--plan "$PLAN"} piece "$BOX" --out "$OUT" ${FRESH:+--fresh}

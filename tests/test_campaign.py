@@ -187,3 +187,14 @@ def test_a_sweep_that_fails_is_reported_with_its_error_and_the_piece_exits_1(cam
     rep = json.loads((campaign / "out" / "progress.json").read_text())
     assert rep["sweeps"]["toy"]["status"] == "error" and "ga.elitism" in rep["sweeps"]["toy"]["error"]
     assert "| toy | error (exited 2: error:" in (campaign / "out" / "progress.md").read_text()
+
+
+def test_the_device_script_hands_its_plan_to_the_piece(campaign, tmp_path):
+    """experiments/campaign.sh with PLAN: the piece reads that plan (its grace_s + pack_s, 15 s, refuse a
+    1 s box), not plan.toml's (70 s). The script once put --plan after `piece`, which argparse refused, and
+    the first device machine in five sessions ran nothing."""
+    script = Path(__file__).resolve().parents[1] / "experiments" / "campaign.sh"
+    env = {**os.environ, "PLAN": str(campaign / "campaign.toml"), "OUT": str(tmp_path / "out")}
+    r = subprocess.run(["bash", str(script), "1"], env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "error: box 1 s: must exceed grace_s + pack_s (15 s)"
