@@ -52,3 +52,4 @@ def test_every_shipped_file_registers_what_it_names():
     assert [n for n, c in fitness_registry.REGISTRY.items() if c.needs_push] == ["standing", "standing_torque"]
     assert set(operators.selections()) == {"tournament", "truncation"}
     assert set(operators.crossovers()) == {"uniform", "blx", "none"}
+    assert set(operators.mutations()) == {"gaussian", "cauchy"}

@@ -104,6 +104,7 @@ def rows_in(rows: np.ndarray, table: np.ndarray) -> np.ndarray:
         {"selection": "truncation", "crossover": "uniform"},
         {"crossover": "none", "self_adaptive": True},
         {"selection": "truncation", "crossover": "blx", "self_adaptive": True, "bounds": "clip"},
+        {"mutation": "cauchy", "mutation_scale": 0.3},
     ],
 )
 def test_improves_on_sphere(opts):
@@ -251,8 +252,11 @@ def _tournament(key, f, n, size):
 def test_operators_are_found_by_their_files():
     assert set(operators.selections()) >= {"tournament", "truncation"}
     assert set(operators.crossovers()) >= {"uniform", "blx", "none"}
+    assert set(operators.mutations()) >= {"gaussian", "cauchy"}
     with pytest.raises(ConfigError, match=r"ga\.selection: must be one of tournament, truncation"):
         GAOptions(selection="roulette")
+    with pytest.raises(ConfigError, match=r"ga\.mutation: must be one of cauchy, gaussian, got 'uniform'"):
+        GAOptions(mutation="uniform")
 
 
 def test_tournament_selection_pressure():
@@ -401,19 +405,40 @@ def test_crossover_rate_and_none():
     assert 0.35 < crossed.mean() < 0.65  # ~half the children are crossovers (a copy of a otherwise)
 
 
+def _mutate(key, x, sigma, scale, mutation="gaussian", **opts) -> np.ndarray:
+    params = GAOptions(**opts).params(x.shape[1])
+    return np.asarray(variation.mutate(key, x, sigma, scale, _structure(mutation=mutation), params))
+
+
 def test_mutation_rate_and_scale():
     key = jax.random.PRNGKey(2)
     x = jnp.zeros((4000, 5))
     sigma = jnp.ones_like(x)
     scale = jnp.array([0.1, 1.0, 2.0, 5.0, 0.0])
-    y = np.asarray(variation.mutate(key, x, sigma, scale, GAOptions(mutation_rate=1.0).params(5)))
+    y = _mutate(key, x, sigma, scale, mutation_rate=1.0)
     np.testing.assert_allclose(y[:, :4].std(axis=0), np.asarray(scale[:4]), rtol=0.05)
     assert np.all(y[:, 4] == 0)
-    y = np.asarray(variation.mutate(key, x, sigma, jnp.ones(5), GAOptions(mutation_rate=0.25).params(5)))
+    y = _mutate(key, x, sigma, jnp.ones(5), mutation_rate=0.25)
     assert abs(np.mean(y != 0) - 0.25) < 0.02
-    y = np.asarray(variation.mutate(key, x, sigma, jnp.ones(5), GAOptions(mutation_rate=1, mutation_scale=3).params(5)))
+    y = _mutate(key, x, sigma, jnp.ones(5), mutation_rate=1, mutation_scale=3)
     np.testing.assert_allclose(y.std(axis=0), 3.0, rtol=0.05)
-    assert np.all(np.asarray(variation.mutate(key, x, sigma, scale, GAOptions(mutation_rate=0.0).params(5))) == 0)
+    assert np.all(_mutate(key, x, sigma, scale, mutation_rate=0.0) == 0)
+
+
+def test_cauchy_steps_have_the_scale_as_median_and_heavy_tails():
+    """Cauchy: median |step| = sigma x scale x mutation_scale; a share of steps far past it (a Gaussian of that
+    median would put 0.0000006 % beyond 8 of them, a Cauchy 8 %); the rate as Gaussian's."""
+    key = jax.random.PRNGKey(4)
+    x = jnp.zeros((20000, 4))
+    scale = jnp.array([0.5, 1.0, 2.0, 0.0])
+    y = _mutate(key, x, jnp.ones_like(x), scale, "cauchy", mutation_rate=1.0, mutation_scale=2.0)
+    np.testing.assert_allclose(np.median(np.abs(y[:, :3]), axis=0), 2.0 * np.asarray(scale[:3]), rtol=0.05)
+    far = np.mean(np.abs(y[:, :3]) > 8 * 2.0 * np.asarray(scale[:3]), axis=0)
+    assert np.all((0.06 < far) & (far < 0.10)) and np.all(y[:, 3] == 0) and np.all(np.isfinite(y))
+    y = _mutate(key, x, jnp.ones_like(x), jnp.ones(4), "cauchy", mutation_rate=0.25)
+    assert abs(np.mean(y != 0) - 0.25) < 0.02
+    gauss = _mutate(key, x, jnp.ones_like(x), jnp.ones(4), mutation_rate=0.25)
+    np.testing.assert_array_equal(y != 0, gauss != 0)  # the same genes chosen from the same key
 
 
 def test_self_adaptive_steps_stay_in_range():

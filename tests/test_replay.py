@@ -16,8 +16,7 @@ from mjx_biped.errors import LogError
 from mjx_biped.log import ChampionLogger, annotate, layout, read_log
 from mjx_biped.problem import spec_io
 from mjx_biped.sim import controllers as ctl
-from mjx_biped.tools import native_compare as replay_native
-from mjx_biped.tools import replay, replay_summary
+from mjx_biped.tools import native_compare, replay, replay_summary
 
 
 @pytest.fixture(scope="module")
@@ -114,7 +113,7 @@ def test_native_replay_is_within_tolerance(log):
     assert not r.exact and r.ok, r.checks
     worst = max(np.abs(a["qpos"] - b["qpos"]).max() for a, b in zip(r.trajectories, log.trajectories(1), strict=True))
     # float32 MJX vs float64 native: close, but not the same program
-    assert 0 < worst < replay_native.NATIVE_TOLERANCE["qpos"]
+    assert 0 < worst < native_compare.NATIVE_TOLERANCE["qpos"]
     assert [s["alive"] for s in r.scenarios] == [True] * 4  # 2 pushes x 2 starts
 
 
@@ -123,11 +122,11 @@ def test_native_window_ends_at_a_fall_or_a_contact_divergence():
     a = {"alive": np.ones(frames, bool), "contacts": np.ones((frames, 2), bool)}
     b = {"alive": np.ones(frames, bool), "contacts": np.ones((frames, 2), bool)}
     b["contacts"][0] = False  # frame 0: MJX records contacts before the first step
-    assert replay_native.window(a, b) == (frames, "end")
+    assert native_compare.window(a, b) == (frames, "end")
     b["contacts"][4, 1] = False
-    assert replay_native.window(a, b) == (4, "contacts")
+    assert native_compare.window(a, b) == (4, "contacts")
     a["alive"][2:] = False
-    assert replay_native.window(a, b) == (2, "fall")
+    assert native_compare.window(a, b) == (2, "fall")
 
 
 def test_replay_cli(log, capsys, tmp_path):

@@ -73,7 +73,7 @@ class GA:
         child, cs = variation.crossover(k_cx, pool.genomes[ia], pool.genomes[ib], pool.sigma[ia], pool.sigma[ib], s,
                                         params)  # fmt: skip
         cs = variation.adapt(k_adapt, cs, s, params)
-        child = self._bounded(variation.mutate(k_mut, child, cs, jnp.asarray(self.sigma), params))
+        child = self._bounded(variation.mutate(k_mut, child, cs, jnp.asarray(self.sigma), s, params))
         first = state.generation == 0
         child = jnp.where(first, state.start, child)
         cs = jnp.where(first, jnp.ones_like(cs), cs)

@@ -4,7 +4,7 @@
 part, a pytree of float32 scalars passed into the jitted generation (runs differing only in
 these share one program, and a sweep stacks and vmaps them). Which is which is each field's
 `option(...)` marking: nothing else lists them. Checked on construction: a message names the
-`ga.` key of an experiment file. Selections and crossovers are the registered operators
+`ga.` key of an experiment file. Selections, crossovers and mutations are the registered operators
 (`ga.operators`: a file each).
 """
 
@@ -39,8 +39,9 @@ class GAOptions:
     crossover: str = option("blx")  # a registered crossover: uniform | blx (BLX-alpha) | none
     crossover_rate: float = option(0.9, traced=True)  # probability that a child is a crossover (else a copy of a)
     blx_alpha: float = option(0.5, traced=True)  # BLX-alpha: the parents' interval widened by alpha x its width
+    mutation: str = option("gaussian")  # a registered mutation: gaussian | cauchy
     mutation_rate: float = option(0.2, traced=True)  # probability that each gene of a child is mutated
-    mutation_scale: float = option(1.0, traced=True)  # Gaussian sd of a mutation, times the per-gene sigma
+    mutation_scale: float = option(1.0, traced=True)  # a mutation's scale (Gaussian: sd), times the per-gene sigma
     self_adaptive: bool = option(False)  # evolve a per-individual, per-gene step multiplier (log-normal rule)
     sigma_min: float = option(1e-3, traced=True)  # bounds of the self-adaptive multiplier
     sigma_max: float = option(10.0, traced=True)
@@ -48,7 +49,7 @@ class GAOptions:
     hall_of_fame: int = option(10)  # distinct best-ever genomes kept
 
     def __post_init__(self) -> None:
-        sel, cx = sorted(operators.selections()), sorted(operators.crossovers())
+        sel, cx, mut = sorted(operators.selections()), sorted(operators.crossovers()), sorted(operators.mutations())
         checks = (
             ("selection", self.selection in sel, f"must be one of {', '.join(sel)}"),
             ("tournament_size", self.tournament_size >= 2, "must be >= 2"),
@@ -57,6 +58,7 @@ class GAOptions:
             ("crossover", self.crossover in cx, f"must be one of {', '.join(cx)}"),
             ("crossover_rate", 0 <= self.crossover_rate <= 1, "must be in [0, 1]"),
             ("blx_alpha", 0 <= self.blx_alpha < 1e3, "must be >= 0"),
+            ("mutation", self.mutation in mut, f"must be one of {', '.join(mut)}"),
             ("mutation_rate", 0 <= self.mutation_rate <= 1, "must be in [0, 1]"),
             ("mutation_scale", 0 <= self.mutation_scale < 1e6, "must be >= 0"),
             ("sigma_min", 0 < self.sigma_min < 1e6, "must be > 0"),

@@ -1,4 +1,4 @@
-"""Making children: crossover (a registered operator), Gaussian mutation, self-adaptation, bounds.
+"""Making children: crossover and mutation (registered operators), self-adaptation, bounds.
 
 All functions are pure JAX over (M, G) batches of parents; kinds come from the static
 `Structure`, rates from the traced `Params`. Step sizes are per gene: `scale` (G,) is the
@@ -45,12 +45,10 @@ def adapt(key: jax.Array, sigma: jnp.ndarray, structure, params) -> jnp.ndarray:
     return jnp.clip(sigma * step, params.sigma_min, params.sigma_max)
 
 
-def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, params) -> jnp.ndarray:
-    """Each gene, with probability mutation_rate, plus N(0, (sigma x scale x mutation_scale)^2)."""
-    k_which, k_step = jax.random.split(key)
-    which = jax.random.bernoulli(k_which, params.mutation_rate, x.shape)
-    step = jax.random.normal(k_step, x.shape, x.dtype) * sigma * (params.mutation_scale * scale)
-    return x + jnp.where(which, step, 0.0)
+def mutate(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, structure, params) -> jnp.ndarray:
+    """Children mutated by the structure's registered mutation (`ga.operators`; "gaussian": each gene, with
+    probability mutation_rate, plus N(0, (sigma x scale x mutation_scale)^2))."""
+    return operators.mutations()[structure.mutation](key, x, sigma, scale, params)
 
 
 def enforce_bounds(x: jnp.ndarray, lower: jnp.ndarray, upper: jnp.ndarray, mode: str) -> jnp.ndarray:

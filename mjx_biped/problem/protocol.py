@@ -3,8 +3,8 @@
 The run loop (`mjx_biped.run`) is generic over problems: it breeds flat genomes with the GA,
 has them evaluated in one compiled program, re-simulates each generation's champion alone on
 the host, and writes the run's folder. Two problems implement it: the biped
-(`problem.biped.BipedProblem`, from an experiment file) and a toy (`problem.toy`, a few lines of
-numpy-free JAX with nothing to simulate), on which the run loop's own tests run.
+(`problem.biped.BipedProblem`, from an experiment file) and a toy (`problem.toy`, a sphere or Rastrigin
+function with nothing to simulate), on which the run loop's own tests run.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 history, checkpoints, sinks and files.
 
 Generations run `log.interval` at a time as one compiled `lax.scan`; after each chunk the
-host re-simulates every generation's champion alone (`log.resim`, on the CPU: the program
+host re-simulates every generation's champion alone (`problem/resimulate.py`, on the CPU: the program
 logs and `mjx-biped replay` run), checks that it reproduces the GA's score
 (`mjx_biped.problem.reproduce`) and admits it to the hall of fame only if it does, records the history,
 reports progress, hands every champion with its re-simulation to the sinks and, every

@@ -6,7 +6,7 @@ the backend that wrote the log (the logger re-simulates on CPU) fitness, every t
 metric, the gait metrics derived from them (`gait.gait_metrics`, recomputed and compared
 with the logged `/summary` gait), and every trajectory frame must be bit-identical; on another backend, or on
 native MuJoCo (float64, `native.rollout`), the trajectory must agree within
-`replay_native.NATIVE_TOLERANCE` over each scenario's `window` (until a fall or the feet's contacts differ;
+`native_compare.NATIVE_TOLERANCE` over each scenario's `window` (until a fall or the feet's contacts differ;
 measured on standing and walking logs in results/replay.md). On every backend the GA's own
 score must reproduce (`ga_check`).
 """
