@@ -17,6 +17,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError
 from mjx_biped.problem import experiment
@@ -43,6 +44,24 @@ def test_shipped_experiments_resolve_and_round_trip(path):
     assert again.toml() == exp.toml()
     assert again.fingerprint() == exp.fingerprint()
     assert exp.encoder.size == len(exp.encoder.gene_names) > 0
+
+
+ROOT = Path(__file__).parent.parent
+# committed runs made under every option of today's but those added since (GA options marked quiet)
+CURRENT_RUNS = sorted([*(ROOT / "results" / "walking").glob("*_rules_cpu"), ROOT / "results" / "walking" /
+                       "walk_robust_staged_pd_cpu", ROOT / "results" / "standing" / "stand_robust_pd_cpu"])  # fmt: skip
+
+
+@pytest.mark.parametrize("run", CURRENT_RUNS, ids=[p.name for p in CURRENT_RUNS])
+def test_a_committed_run_keeps_its_config_text_and_fingerprint(run):
+    """An option added later (ga.mutation) leaves a recorded run's resolved config and fingerprint as they
+    were, so resume, `evolve`'s finished-run check and sweep reports still know it; set off its default,
+    it is recorded."""
+    exp = experiment.load(run / "config.toml")
+    assert exp.toml() == provenance.strip_config_header((run / "config.toml").read_text())
+    assert exp.fingerprint() == json.loads((run / "summary.json").read_text())["fingerprint"]
+    other = experiment.load(run / "config.toml", ["ga.mutation=cauchy"])
+    assert other.config["ga"]["mutation"] == "cauchy" and other.fingerprint() != exp.fingerprint()
 
 
 def test_seed_scale_and_the_seed_push():

@@ -23,9 +23,12 @@ from mjx_biped.struct import pytree
 BOUNDS = ("reflect", "clip")
 
 
-def option(default: Any, traced: bool = False) -> Any:
-    """A GA option: static (fixes the program) unless `traced` (a Params value)."""
-    return dataclasses.field(default=default, metadata={"traced": traced})
+def option(default: Any, traced: bool = False, quiet: bool = False) -> Any:
+    """A GA option: static (fixes the program) unless `traced` (a Params value). `quiet`: added after runs
+    were recorded, so a run's resolved config leaves it out at its default (`recorded`), and the config
+    text and fingerprint of every earlier run stay what they were (resume, finished-run and sweep-report
+    checks compare them)."""
+    return dataclasses.field(default=default, metadata={"traced": traced, "quiet": quiet})
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,7 +42,7 @@ class GAOptions:
     crossover: str = option("blx")  # a registered crossover: uniform | blx (BLX-alpha) | none
     crossover_rate: float = option(0.9, traced=True)  # probability that a child is a crossover (else a copy of a)
     blx_alpha: float = option(0.5, traced=True)  # BLX-alpha: the parents' interval widened by alpha x its width
-    mutation: str = option("gaussian")  # a registered mutation: gaussian | cauchy
+    mutation: str = option("gaussian", quiet=True)  # a registered mutation: gaussian | cauchy
     mutation_rate: float = option(0.2, traced=True)  # probability that each gene of a child is mutated
     mutation_scale: float = option(1.0, traced=True)  # a mutation's scale (Gaussian: sd), times the per-gene sigma
     self_adaptive: bool = option(False)  # evolve a per-individual, per-gene step multiplier (log-normal rule)
@@ -69,6 +72,12 @@ class GAOptions:
         for key, ok, why in checks:
             if not ok:
                 raise ConfigError(f"ga.{key}: {why}, got {getattr(self, key)!r}")
+
+    @classmethod
+    def recorded(cls, values: dict[str, Any]) -> dict[str, Any]:
+        """`values` (a resolved [ga] table) as a run's config records it: quiet options at their default left out."""
+        quiet = {f.name: f.default for f in dataclasses.fields(cls) if f.metadata["quiet"]}
+        return {k: v for k, v in values.items() if not (k in quiet and v == quiet[k])}
 
     @classmethod
     def traced_names(cls) -> tuple[str, ...]:

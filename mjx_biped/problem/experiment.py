@@ -233,7 +233,9 @@ class Experiment:
     init_scale: float
     ga: GAOptions
     log: LogOptions
-    config: dict = dataclasses.field(compare=False)  # resolved, every default filled
+    config: dict = dataclasses.field(
+        compare=False
+    )  # resolved, every default filled (GA options marked quiet: only off their default)
 
     def toml(self) -> str:
         return to_toml(self.config)
@@ -384,6 +386,7 @@ def resolve(raw: dict, name: str = "experiment") -> Experiment:
     f["weights"] = dict(fit.weights)
     ga = GAOptions(**cfg["ga"])
     ga.check_population(run["population"])
+    cfg["ga"] = GAOptions.recorded(cfg["ga"])
     if g["init"] == "file" and not g["init_file"]:
         raise ConfigError('genome.init_file: needed when genome.init = "file"')
     if lg["checkpoint_every"] % lg["interval"]:

@@ -190,7 +190,7 @@ def resolve(raw: dict, name: str = "toy") -> ToyExperiment:
         raise ConfigError(f"{what}; valid: {', '.join(GAOptions.__dataclass_fields__)}")
     ga = GAOptions(**given)
     ga.check_population(run["population"])
-    config = {"problem": "toy", "run": run, "toy": toy, "ga": dataclasses.asdict(ga), "log": log}
+    config = {"problem": "toy", "run": run, "toy": toy, "ga": GAOptions.recorded(dataclasses.asdict(ga)), "log": log}
     problem = ToyProblem(toy["genes"], toy["function"], toy["target"], run["name"])
     logs = LogOptions(log["interval"], log["checkpoint_every"], log["keep_checkpoints"], 1)
     return ToyExperiment(run["name"], run["seed"], run["generations"], run["population"], problem, ga, logs, config)
