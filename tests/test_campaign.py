@@ -193,8 +193,10 @@ def test_the_device_script_hands_its_plan_to_the_piece(campaign, tmp_path):
     """experiments/campaign.sh with PLAN: the piece reads that plan (its grace_s + pack_s, 15 s, refuse a
     1 s box), not plan.toml's (70 s). The script once put --plan after `piece`, which argparse refused, and
     the first device machine in five sessions ran nothing."""
-    script = Path(__file__).resolve().parents[1] / "experiments" / "campaign.sh"
-    env = {**os.environ, "PLAN": str(campaign / "campaign.toml"), "OUT": str(tmp_path / "out")}
-    r = subprocess.run(["bash", str(script), "1"], env=env, capture_output=True, text=True, timeout=120)
+    root = Path(__file__).resolve().parents[1]
+    path = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])  # this python3 first
+    env = {**os.environ, "PATH": path, "PLAN": str(campaign / "campaign.toml"), "OUT": str(tmp_path / "out")}
+    r = subprocess.run(["bash", "experiments/campaign.sh", "1"], cwd=root, env=env, capture_output=True, text=True,
+                       timeout=120)  # fmt: skip
     assert r.returncode == 2, r.stderr
     assert r.stderr.strip().splitlines()[-1] == "error: box 1 s: must exceed grace_s + pack_s (15 s)"
