@@ -131,6 +131,9 @@ def check_file(path: Path, model, exp, cfg, kp, kd) -> int:
     base = settled_qpos(model)
     for r in doc["rows"]:
         j = r["impulse_Ns"]
+        if "profile" not in r:
+            print(f"{r['direction']:8s} {abs(j):5.1f} N s: no profile kept", flush=True)
+            continue
         starts = perturb.draw(base, exp.start_noise, CHECK_STARTS, (round(abs(j) * 10), int(j < 0), 7))
         res = _run(model, exp.biped, check_cfg, kp, kd, np.asarray(r["profile"], np.float32)[None], doc["window_s"],
                    j, starts)  # fmt: skip
