@@ -28,12 +28,13 @@ import json
 import time
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from mjx_biped.problem import experiment
 from mjx_biped.sim import controllers as ctl
 from mjx_biped.sim import disturbance, native, perturb
-from mjx_biped.sim.model import native_model
+from mjx_biped.sim.model import native_model, site_ids
 from mjx_biped.sim.settle import settled_qpos
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -84,6 +85,38 @@ def _run(model, bcfg, cfg, kp, kd, profiles, window_s, impulse, starts):
     return native.rollout(model, bcfg, _controllers(kp, kd, x, window_s), pushes, cfg, qpos0=q0, qvel0=v0)
 
 
+def _check(model, bcfg, cfg, kp, kd, profile, window_s, impulse, starts, planted):
+    """(result, stood, time standing) of one profile from every start of a check, CHECK_S long."""
+    res = _run(model, bcfg, dataclasses.replace(cfg, duration=CHECK_S), kp, kd, profile[None], window_s, impulse,
+               starts)  # fmt: skip
+    return (res, *_standing(res, planted))
+
+
+def _motion(model, res: native.NativeResult, stood: np.ndarray) -> str:
+    """Medians over the starts that stood: how far each foot travels, the share of frames after the push
+    with a foot off the ground, the lowest hip, the largest torso pitch and knee angle, the end speed."""
+    m, _ = native.with_touch(model)
+    ids, d = site_ids(m), mujoco.MjData(m)
+    rows = []
+    for q, c, v in zip(res.qpos[stood], res.contacts[stood], res.qvel[stood], strict=True):
+        xs = []
+        for frame in q:
+            d.qpos[:] = frame
+            mujoco.mj_kinematics(m, d)
+            xs.append([d.site_xpos[ids["ankle_l"], 0], d.site_xpos[ids["ankle_r"], 0], d.site_xpos[ids["hip"], 2]])
+        xs = np.array(xs)
+        after = res.time >= PUSH_AT
+        rows.append([np.ptp(xs[:, :2], axis=0).max(), np.mean(~np.all(c[after], axis=1)), xs[:, 2].min(),
+                     np.abs(q[:, 2]).max(), np.abs(q[:, [4, 6]]).max(), np.linalg.norm(v[-1])])  # fmt: skip
+    if not rows:
+        return "none stood"
+    f = np.median(np.array(rows), axis=0)
+    return (
+        f"feet travel {f[0]:.2f} m, a foot off the ground {f[1]:.0%} of the time after the push, hip "
+        f"above {f[2]:.2f} m, pitch within {f[3]:.2f} rad, knees within {f[4]:.2f} rad, end speed {f[5]:.3f}"
+    )
+
+
 def search(
     model,
     bcfg,
@@ -115,19 +148,18 @@ def search(
         mean, sd = elite.mean(axis=0), 0.8 * sd + 0.2 * elite.std(axis=0) + 1e-3 * LIMITS
         if best[2] and g >= 10:  # one generation's training starts all stood: the check says how well
             break
-    check_cfg = dataclasses.replace(cfg, duration=CHECK_S)
-    check = perturb.draw(base, noise, CHECK_STARTS, seed)
-    res = _run(model, bcfg, check_cfg, kp, kd, best[1][None], window_s, impulse, check)
-    stood, t = _standing(res, planted)
+    _, stood, t = _check(model, bcfg, cfg, kp, kd, best[1], window_s, impulse,
+                         perturb.draw(base, noise, CHECK_STARTS, seed), planted)  # fmt: skip
     return {"impulse_Ns": impulse, "trained_all_stand": best[2], "pd_alone_stands": pd_alone,
             "check_stand_share": float(stood.mean()), "check_median_fall_s": float(np.median(t)),
             "generations": g + 1, "profile": best[1].tolist()}  # fmt: skip
 
 
 def check_file(path: Path, model, exp, cfg, kp, kd) -> int:
-    """Each row's profile of an --out file from CHECK_STARTS perturbed starts of a stream no search draws."""
+    """Each row's profile of an --out file from CHECK_STARTS perturbed starts of a stream no search draws,
+    and what the starts that stood do (`_motion`, frames every 10 ms at most)."""
     doc = json.loads(path.read_text())
-    check_cfg = dataclasses.replace(cfg, duration=CHECK_S, record_every=1 if doc["planted"] else cfg.record_every)
+    check_cfg = dataclasses.replace(cfg, record_every=1 if doc["planted"] else 10)
     base = settled_qpos(model)
     for r in doc["rows"]:
         j = r["impulse_Ns"]
@@ -135,11 +167,11 @@ def check_file(path: Path, model, exp, cfg, kp, kd) -> int:
             print(f"{r['direction']:8s} {abs(j):5.1f} N s: no profile kept", flush=True)
             continue
         starts = perturb.draw(base, exp.start_noise, CHECK_STARTS, (round(abs(j) * 10), int(j < 0), 7))
-        res = _run(model, exp.biped, check_cfg, kp, kd, np.asarray(r["profile"], np.float32)[None], doc["window_s"],
-                   j, starts)  # fmt: skip
-        stood, t = _standing(res, doc["planted"])
+        profile = np.asarray(r["profile"], np.float32)
+        res, stood, t = _check(model, exp.biped, check_cfg, kp, kd, profile, doc["window_s"], j, starts,
+                               doc["planted"])  # fmt: skip
         print(f"{r['direction']:8s} {abs(j):5.1f} N s: {stood.mean():.0%} of {CHECK_STARTS} new starts stand "
-              f"{CHECK_S:g} s (median {np.median(t):.2f} s)", flush=True)  # fmt: skip
+              f"{CHECK_S:g} s (median {np.median(t):.2f} s); {_motion(model, res, stood)}", flush=True)  # fmt: skip
     return 0
 
 

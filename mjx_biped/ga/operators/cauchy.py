@@ -8,11 +8,9 @@ import jax
 import jax.numpy as jnp
 
 from mjx_biped.ga.operators import mutation
+from mjx_biped.ga.operators._masked import masked_step
 
 
 @mutation("cauchy")
 def cauchy(key: jax.Array, x: jnp.ndarray, sigma: jnp.ndarray, scale: jnp.ndarray, params) -> jnp.ndarray:
-    k_which, k_step = jax.random.split(key)
-    which = jax.random.bernoulli(k_which, params.mutation_rate, x.shape)
-    step = jax.random.cauchy(k_step, x.shape, x.dtype) * sigma * (params.mutation_scale * scale)
-    return x + jnp.where(which, step, 0.0)
+    return masked_step(key, x, sigma, scale, params, jax.random.cauchy)
