@@ -29,6 +29,34 @@ def test_pd_is_diagonal_feedback():
         (lambda: ctl.staged([ctl.manual_pd()], [-1.0]), ConfigError),
         (lambda: ctl.staged([ctl.manual_pd()], [1.0], switch="sometimes"), ConfigError),
         (lambda: ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0], loop_to=2), ConfigError),
+        (
+            lambda: ctl.with_triggers(
+                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 6)), [1, -1], [1, -1]
+            ),
+            ShapeError,
+        ),
+        (
+            lambda: ctl.with_triggers(
+                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 12)), [2, -1], [1, -1]
+            ),
+            ConfigError,
+        ),
+        (
+            lambda: ctl.with_triggers(ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 12)), [1], [1]),
+            ConfigError,
+        ),
+        (
+            lambda: ctl.with_triggers(
+                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.full((2, 12), np.nan), [1, -1], [1, -1]
+            ),
+            ConfigError,
+        ),
+        (
+            lambda: ctl.with_triggers(
+                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 12)), [1, -1], [1, -1], successor=[0, 2]
+            ),
+            ConfigError,
+        ),
     ],
 )
 def test_bad_input_is_a_clear_error(make, error):
@@ -57,3 +85,32 @@ def test_touchdown_switch_and_trajectory_ramp():
     # halfway along a 1 s ramp from pose 0 to target 2: the set point is 1, so u = -(0 - 1) = 1
     u, _ = ctl.act(c, s, jnp.zeros(12), jnp.float32(1.0), False)
     np.testing.assert_allclose(np.asarray(u), 1.0, atol=1e-6)
+
+
+def triggered() -> ctl.Controller:
+    """Stage 0 holds until dankle_l >= 1 (to stage 1) or <= -1 (to stage 2); 1 and 2 hold for ever."""
+    stages = [ctl.pd(1.0, 0.0, target=np.full(6, v)) for v in (0.0, 1.0, -1.0)]
+    c = ctl.staged(stages, [0.1, 0.1, 0.1], switch="time")
+    w = np.zeros((3, 12))
+    w[0, 6] = 1.0
+    return ctl.with_triggers(c, w, up=[1, -1, -1], down=[2, -1, -1], successor=[0, 1, 2])
+
+
+@pytest.mark.parametrize("rate, stage", [(0.5, 0), (-0.99, 0), (1.0, 1), (3.0, 1), (-1.0, 2), (-2.0, 2)])
+def test_a_trigger_goes_either_way_and_its_stage_holds(rate, stage):
+    c = triggered()
+    s = ctl.init_state(jnp.zeros(12), 0.0)
+    x = jnp.zeros(12).at[6].set(rate)
+    for t in (0.0, 0.2, 0.5):  # the stages' 0.1 s durations pass: successor holds each
+        u, s = ctl.act(c, s, x, jnp.float32(t), True)
+        assert int(s.stage) == stage
+    _, s = ctl.act(c, s, jnp.zeros(12).at[6].set(-rate), jnp.float32(1.0), True)  # stages 1, 2 have no trigger
+    assert int(s.stage) == stage
+    np.testing.assert_allclose(np.asarray(u)[:6], [0.0, 1.0, -1.0][stage])
+
+
+def test_an_untriggered_controller_is_as_before():
+    c = ctl.staged([ctl.manual_pd()] * 2, [0.5, 0.5], loop_to=0)
+    assert not c.triggered and c.trigger is None
+    assert c.quiet_fields == ("trigger", "successor", "trigger_up", "trigger_down")
+    assert triggered().triggered and triggered().quiet_fields == ()

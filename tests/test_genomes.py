@@ -40,12 +40,13 @@ ENCODERS = {i: genomes.get(n, **o) for i, (n, o) in zip(IDS, VARIANTS, strict=Tr
 
 
 def test_registry_has_every_encoder():
-    assert NAMES == ["gait", "lqr", "pd", "staged_linear", "staged_pd", "trajectory_pd"]
+    assert NAMES == ["gait", "lqr", "pd", "staged_linear", "staged_pd", "stand_step", "trajectory_pd"]
 
 
 def test_default_sizes():
     sizes = {n: genomes.get(n).size for n in NAMES}
-    assert sizes == {"pd": 6, "lqr": 72, "staged_linear": 219, "staged_pd": 39, "trajectory_pd": 46, "gait": 26}
+    assert sizes == {"pd": 6, "lqr": 72, "staged_linear": 219, "staged_pd": 39, "trajectory_pd": 46, "gait": 26,
+                     "stand_step": 50}  # fmt: skip
     assert sizes["staged_linear"] > 200  # the seed's "over 200 elements"
 
 
@@ -65,7 +66,9 @@ def one(ctrls, i):
 
 def assert_same(a: C.Controller, b: C.Controller):
     assert a.switch == b.switch and a.loop_to == b.loop_to
-    for f in LEAVES:
+    assert (a.successor, a.trigger_up, a.trigger_down) == (b.successor, b.trigger_up, b.trigger_down)
+    assert a.triggered == b.triggered
+    for f in LEAVES + (("trigger",) if a.triggered else ()):
         x, y = np.asarray(getattr(a, f), np.float64), np.asarray(getattr(b, f), np.float64)
         assert x.shape == y.shape, f
         np.testing.assert_allclose(x, y, rtol=2e-6, atol=1e-5, err_msg=f)
@@ -114,7 +117,7 @@ def in_space(enc, rng: np.random.Generator) -> C.Controller:
         return C.pd(u(0, 5000, 3), u(0, 300, 3), target=enc.target)
     if name == "lqr":
         return C.linear(u(-300, 300, (6, 12)), target=enc.target)
-    if name == "gait":  # its laws exist only as decoded genes: a random genome, on the host
+    if name in ("gait", "stand_step"):  # its laws exist only as decoded genes: a random genome, on the host
         genome = jnp.asarray(u(enc.lower, enc.upper, enc.size), jnp.float32)
         return jax.tree_util.tree_map(np.asarray, enc.decode(genome))
     S, sw, lp = enc.stages, enc.switch, enc.loop_to
@@ -145,7 +148,7 @@ def test_decode_encode_round_trip(enc):
 
 
 def test_manual_pd_lifts_into_every_space(enc):
-    if enc.name == "gait":  # a mirrored gait has no standing-only member
+    if enc.name in ("gait", "stand_step"):  # a mirrored gait, a stander that steps: no standing-only member
         with pytest.raises(ConfigError, match="encode"):
             enc.encode(C.manual_pd())
         return
@@ -181,6 +184,11 @@ def outside(enc) -> list[C.Controller]:
         out.append(C.staged([C.manual_pd()] * enc.n_stages, [0.5] * enc.n_stages))
     elif enc.name in ("pd", "lqr"):
         out.append(C.staged([C.manual_pd()] * 2, [0.5, 0.5]))
+    elif enc.name == "stand_step":
+        good = enc.decode(enc.init(jax.random.PRNGKey(3), 1)[0])
+        out.append(C.staged([C.manual_pd()] * 5, [0.5] * 5, switch="either"))  # no triggers
+        out.append(good.replace(trigger_up=(2, -1, -1, -1, -1)))  # another stage structure
+        out.append(good.replace(K=good.K.at[1, 0, 1].set(7.0)))  # a coupled gain: not a PD law
     else:
         S = enc.stages
         wrong = "touchdown" if enc.switch != "touchdown" else "time"
@@ -225,6 +233,10 @@ def test_encode_batch_is_shape_error():
         ("gait", {"steps": 1}, "genome.steps"),
         ("gait", {"steps": -2}, "genome.steps"),
         ("gait", {"kp_bounds": (1.0, 1.0)}, "genome.kp_bounds"),
+        ("stand_step", {"swing": "both"}, "genome.swing"),
+        ("stand_step", {"trigger_rate_bounds": (1.0, -1.0)}, "genome.trigger_rate_bounds"),
+        ("stand_step", {"duration_bounds": (-0.1, 1.0)}, "genome.duration_bounds"),
+        ("stand_step", {"stages": 3}, "genome.options"),
     ],
 )
 def test_bad_options_name_the_key(name, opts, key):

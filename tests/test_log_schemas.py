@@ -225,6 +225,28 @@ def test_wire_form_round_trips_exactly_and_is_single_typed():
     assert math.isinf(float(np.asarray(d.duration)[1]))
 
 
+def test_a_triggered_controller_round_trips_on_the_wire():
+    """A stepping stander's controller (state triggers, successors) keeps every field through the wire
+    form and the schema; an untriggered one's wire form has none of those keys (logs as before)."""
+    w = np.zeros((3, 12))
+    w[0, 6], w[0, 0] = 1.0 / 3, -2.5
+    c = ctl.with_triggers(ctl.staged([ctl.manual_pd()] * 3, [np.inf, 0.3, np.inf], switch="either"), w,
+                          up=[1, -1, -1], down=[2, -1, -1], successor=[0, 2, 2])  # fmt: skip
+    msg, name = {**_logical(), "controller": controller_json(c)}, "mjx_biped.Champion"
+    written = json.loads(json.dumps(wire.encode(name, msg), allow_nan=False))
+    schema_check.check(written, name)
+    assert (
+        written["controller"]["trigger_up"] == [1, -1, -1] and len(written["controller"]["stages"][0]["trigger"]) == 12
+    )
+    back = wire.decode(name, written, layout.FORMAT, "x")
+    assert json.dumps(back) == json.dumps(msg)
+    d = controller_from_dict(back["controller"])
+    assert (d.successor, d.trigger_up, d.trigger_down, d.switch) == ((0, 2, 2), (1, -1, -1), (2, -1, -1), "either")
+    assert np.array_equal(np.asarray(d.trigger), np.asarray(c.trigger))
+    plain = json.loads(json.dumps(wire.encode(name, _logical()), allow_nan=False))["controller"]
+    assert not {"successor", "trigger_up", "trigger_down"} & set(plain) and "trigger" not in plain["stages"][0]
+
+
 @pytest.mark.parametrize("pointer", ["/generation/x", "/best_ever_fitness", "/nope", "", "/genome/9"])
 def test_a_non_finite_entry_must_point_at_a_placeholder(pointer):
     written = json.loads(json.dumps(wire.encode("mjx_biped.Champion", _logical())))

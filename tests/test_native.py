@@ -279,3 +279,29 @@ def test_with_touch_takes_mjcf_and_refuses_models_it_cannot_rebuild(native_model
         native.with_touch(edited)
     with pytest.raises(ConfigError, match="no sphere geom foot_l"):
         native.with_touch(model.mjcf().replace('name="foot_l"', 'name="paw_l"'))
+
+
+def test_native_act_follows_the_triggers_as_controllers_act():
+    """The numpy mirror of a triggered controller (genomes/stand_step.py: trigger either way, per-stage
+    successors, one swing foot's touchdown) switches and acts as `controllers.act`, state for state."""
+    from genomes import base as genomes
+
+    enc = genomes.get("stand_step")
+    rng = np.random.default_rng(3)
+    g = rng.uniform(enc.lower, enc.upper, (16, enc.size)).astype(np.float32)
+    ctrls = jax.vmap(enc.decode)(jnp.asarray(g))
+    c = native.to_numpy(ctrls)
+    stage, t0, q0 = np.zeros(16, np.int64), np.zeros(16), np.zeros((16, 6))
+    js = jax.vmap(ctl.init_state, in_axes=(0, None))(jnp.zeros((16, 12)), 0.0)
+    act = jax.jit(jax.vmap(ctl.act, in_axes=(0, 0, 0, None, 0)))
+    seen = set()
+    for i in range(60):
+        x = rng.normal(0.0, 0.15, (16, 12)).astype(np.float32)
+        td = rng.random((16, 2)) < 0.2
+        t = np.float32(0.05 * i)
+        u, stage, t0, q0 = native.act(c, stage, t0, q0, x.astype(np.float64), np.float64(t), td)
+        ju, js = act(ctrls, js, jnp.asarray(x), t, jnp.asarray(td))
+        np.testing.assert_array_equal(stage, np.asarray(js.stage))
+        np.testing.assert_allclose(u, np.asarray(ju), rtol=1e-4, atol=1e-2)
+        seen |= set(stage.tolist())
+    assert seen == {0, 1, 2, 3, 4}  # both steps and both stances were reached

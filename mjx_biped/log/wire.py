@@ -29,6 +29,7 @@ NON_FINITE = "non_finite"
 _STRINGS = ("inf", "-inf", "nan")
 _CHANGED = (layout.SCHEMAS[layout.CHAMPION], layout.SCHEMAS[layout.FITNESS], layout.SCHEMAS[layout.SUMMARY])
 _STAGE = ("K", "target", "bias", "duration", "ramp")
+_TRIGGERED = ("successor", "trigger_up", "trigger_down")  # a triggered controller's switches (and "trigger")
 
 
 def _escape(key: str) -> str:
@@ -79,8 +80,12 @@ def _controller_out(c: dict) -> dict:
     K = np.asarray(c["K"], dtype=object)
     stages = [{"K": K[s].reshape(-1).tolist(), "target": c["target"][s], "bias": c["bias"][s],
                "duration": c["duration"][s], "ramp": c["ramp"][s]} for s in range(K.shape[0])]  # fmt: skip
-    return {"switch": c["switch"], "loop_to": c["loop_to"], "switch_foot": c["switch_foot"],
-            "K_shape": list(K.shape[1:]), "stages": stages}  # fmt: skip
+    out = {"switch": c["switch"], "loop_to": c["loop_to"], "switch_foot": c["switch_foot"]}
+    if "trigger" in c:  # only a triggered controller has them: other logs are as before
+        out.update({k: c[k] for k in _TRIGGERED})
+        for s, w in zip(stages, c["trigger"], strict=True):
+            s["trigger"] = w
+    return {**out, "K_shape": list(K.shape[1:]), "stages": stages}
 
 
 def encode(schema_name: str, msg: dict) -> dict:
@@ -139,6 +144,9 @@ def _controller_in(c: dict, where: str) -> dict:
     K = [_nested(s["K"], rows, f"{where}.stages[{i}].K") for i, s in enumerate(c["stages"])]
     out = {"switch": c["switch"], "loop_to": c["loop_to"], "switch_foot": c["switch_foot"], "K": K}
     out.update({k: [s[k] for s in c["stages"]] for k in _STAGE[1:]})
+    if "trigger_up" in c:
+        out.update({k: c.get(k, []) for k in _TRIGGERED})
+        out["trigger"] = [s.get("trigger", []) for s in c["stages"]]
     return out
 
 

@@ -81,7 +81,11 @@ def _dataclass(cfg: Any) -> dict:
 
 def controller_to_dict(c: Controller) -> dict:
     arrays = {k: np.asarray(getattr(c, k), np.float32) for k in ("K", "target", "bias", "duration", "ramp")}
-    return {"switch": c.switch, "loop_to": int(c.loop_to), "switch_foot": list(c.switch_foot), **arrays}
+    d = {"switch": c.switch, "loop_to": int(c.loop_to), "switch_foot": list(c.switch_foot), **arrays}
+    if c.triggered:  # only then: every other controller's JSON is as before
+        d.update(successor=list(c.successor), trigger_up=list(c.trigger_up), trigger_down=list(c.trigger_down),
+                 trigger=np.asarray(c.trigger, np.float32))  # the wire form's order (the writer compares)  # fmt: skip
+    return d
 
 
 def push_to_dict(p: Push) -> dict:
@@ -219,7 +223,9 @@ def dataclass_from_dict(cls: type, value: Any, path: str) -> Any:
 
 def controller_from_dict(value: Any, path: str = "controller") -> Controller:
     d = {"switch_foot": [], **obj(value, path)}  # logs before switch_foot: either foot everywhere
-    obj(d, path, ("switch", "loop_to", "switch_foot", "K", "target", "bias", "duration", "ramp"))
+    triggered = "trigger_up" in d
+    obj(d, path, ("switch", "loop_to", "switch_foot", "K", "target", "bias", "duration", "ramp")
+        + (_TRIGGER_KEYS if triggered else ()))  # fmt: skip
     K = array(d["K"], f"{path}.K", 3)
     n = K.shape[0]
     if n < 1:
@@ -239,9 +245,23 @@ def controller_from_dict(value: Any, path: str = "controller") -> Controller:
         raise _err(f"{path}.switch_foot", f"expected [] or {n} of -1, 0, 1", d["switch_foot"])
     try:
         stages = [ctl.linear(K[i], target[i], bias[i]) for i in range(n)]
-        return ctl.staged(stages, duration, ramp, switch, loop_to).replace(switch_foot=feet)
+        c = ctl.staged(stages, duration, ramp, switch, loop_to).replace(switch_foot=feet)
+        if triggered:
+            ints = {k: _ints(d[k], f"{path}.{k}") for k in _TRIGGER_KEYS[1:]}
+            c = ctl.with_triggers(c, array(d["trigger"], f"{path}.trigger", 2), ints["trigger_up"],
+                                  ints["trigger_down"], ints["successor"])  # fmt: skip
+        return c
     except BipedError as e:
         raise ConfigError(f"{path}: {e}") from None
+
+
+_TRIGGER_KEYS = ("trigger", "successor", "trigger_up", "trigger_down")
+
+
+def _ints(value: Any, path: str) -> tuple[int, ...]:
+    if not isinstance(value, list):
+        raise _err(path, "expected an array", value)
+    return tuple(integer(v, f"{path}[{i}]") for i, v in enumerate(value))
 
 
 def push_from_dict(value: Any, path: str = "scenarios") -> Push:

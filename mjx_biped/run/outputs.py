@@ -40,7 +40,9 @@ def champion_doc(settings: RunSettings, problem: Problem, history: History) -> d
     }
     decoded = problem.decode(history.champions[i])
     if dataclasses.is_dataclass(decoded):  # a controller: its arrays, and its static stage structure
-        doc["controller"] = {**{f.name: getattr(decoded, f.name) for f in dataclasses.fields(decoded)},
+        quiet = getattr(decoded, "quiet_fields", ())  # fields at a default that records leave out
+        doc["controller"] = {**{f.name: getattr(decoded, f.name) for f in dataclasses.fields(decoded)
+                                if f.name not in quiet},
                              "switch": decoded.switch, "loop_to": decoded.loop_to}  # fmt: skip
     return jsonable(doc)
 

@@ -9,6 +9,10 @@ foot touching down, or on either (static `switch`); after the last stage the con
 holds it, or cycles back to stage `loop_to`. A touchdown is any foot's, unless the static
 `switch_foot` names per stage the foot whose touchdown ends it (0 left, 1 right, -1 either):
 a gait's swing phase ends when its swing foot lands, not when the stance foot bounces.
+The static `successor` names per stage the stage a time or touchdown switch goes to (itself:
+hold) in place of that order. A stage may also end on the state: with `trigger` weights
+w_s (12,), w_s . x >= 1 goes to stage `trigger_up[s]` and w_s . x <= -1 to `trigger_down[s]`
+(-1: no such switch), ahead of any other switch (a stander's step, one way or the other).
 """
 
 from __future__ import annotations
@@ -38,10 +42,24 @@ class Controller:
     switch: str = static_field(default="time")
     loop_to: int = static_field(default=-1)  # -1: hold the last stage
     switch_foot: tuple[int, ...] = static_field(default=())  # per stage; () = either foot everywhere
+    trigger: jnp.ndarray | None = None  # (S, 12) state weights of the triggers; None = no triggers
+    successor: tuple[int, ...] = static_field(default=())  # per stage; () = the next, the last loop_to
+    trigger_up: tuple[int, ...] = static_field(default=())  # per stage, the stage of w.x >= 1; -1 none
+    trigger_down: tuple[int, ...] = static_field(default=())  # per stage, the stage of w.x <= -1; -1 none
 
     @property
     def n_stages(self) -> int:
         return self.K.shape[-3]
+
+    @property
+    def quiet_fields(self) -> tuple[str, ...]:
+        """Fields a record leaves out: the triggers' of an untriggered controller (records as before them)."""
+        return () if self.triggered else ("trigger", "successor", "trigger_up", "trigger_down")
+
+    @property
+    def triggered(self) -> bool:
+        """Whether stages may end on the state, with their own successors (`with_triggers`; static)."""
+        return self.trigger is not None
 
 
 @pytree
@@ -155,6 +173,26 @@ def trajectory_pd(
     return staged(stages, durations, ramps, switch, loop_to)
 
 
+def with_triggers(
+    ctrl: Controller, trigger, up: Sequence[int], down: Sequence[int], successor: Sequence[int] = ()
+) -> Controller:
+    """`ctrl` with state triggers (weights (S, 12); per stage the stages of w.x >= 1 and <= -1, -1
+    none) and optionally its own `successor` per stage (itself: hold)."""
+    n = ctrl.n_stages
+    trigger = _finite("trigger", np.asarray(trigger, dtype=np.float64))
+    if trigger.shape != (n, NX):
+        raise ShapeError(f"trigger: expected shape ({n}, 12), got {trigger.shape}")
+    for name, seq, low in (("trigger_up", up, -1), ("trigger_down", down, -1), ("successor", successor, 0)):
+        if len(seq) not in ((0, n) if name == "successor" else (n,)) or not all(low <= int(i) < n for i in seq):
+            raise ConfigError(f"{name}: expected {n} stage indices ({low} to {n - 1}), got {list(seq)}")
+    return ctrl.replace(
+        trigger=jnp.asarray(trigger, jnp.float32),
+        trigger_up=tuple(int(i) for i in up),
+        trigger_down=tuple(int(i) for i in down),
+        successor=tuple(int(i) for i in successor),
+    )
+
+
 def stack(controllers: Sequence[Controller]) -> Controller:
     """A population of controllers of the same structure (leading axis)."""
     return jax.tree_util.tree_map(lambda *xs: jnp.stack(xs), *controllers)
@@ -186,9 +224,17 @@ def act(
             "touchdown": touchdown,
             "either": (elapsed >= ctrl.duration[s]) | touchdown,
         }[ctrl.switch]
-        last = s == n - 1
-        nxt = jnp.where(last, ctrl.loop_to if ctrl.loop_to >= 0 else s, s + 1)
+        if ctrl.successor:
+            nxt = jnp.asarray(ctrl.successor, jnp.int32)[s]
+        else:
+            nxt = jnp.where(s == n - 1, ctrl.loop_to if ctrl.loop_to >= 0 else s, s + 1)
         go = due & (nxt != s)
+        if ctrl.triggered:
+            w = ctrl.trigger[s] @ x
+            up, down = jnp.asarray(ctrl.trigger_up, jnp.int32)[s], jnp.asarray(ctrl.trigger_down, jnp.int32)[s]
+            rise, fall = (w >= 1.0) & (up >= 0), (w <= -1.0) & (down >= 0)
+            nxt = jnp.where(rise, up, jnp.where(fall, down, nxt))
+            go = go | rise | fall
         state = ControllerState(
             stage=jnp.where(go, nxt, s).astype(jnp.int32),
             t0=jnp.where(go, t, state.t0),

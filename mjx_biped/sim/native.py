@@ -68,8 +68,18 @@ def act(ctrl: dict, stage, t0, q_start, x, t, touchdown):
         time_up = elapsed >= duration[rows, stage]
         due = {"time": time_up, "touchdown": touchdown, "either": time_up | touchdown}[ctrl["switch"]]
         loop_to = ctrl["loop_to"]
-        nxt = np.where(stage == n - 1, loop_to if loop_to >= 0 else stage, stage + 1)
+        if ctrl["successor"]:
+            nxt = np.asarray(ctrl["successor"], np.int64)[stage]
+        else:
+            nxt = np.where(stage == n - 1, loop_to if loop_to >= 0 else stage, stage + 1)
         go = due & (nxt != stage)
+        if ctrl["trigger"] is not None:
+            w = np.einsum("bj,bj->b", ctrl["trigger"][rows, stage], x)
+            up = np.asarray(ctrl["trigger_up"], np.int64)[stage]
+            down = np.asarray(ctrl["trigger_down"], np.int64)[stage]
+            rise, fall = (w >= 1.0) & (up >= 0), (w <= -1.0) & (down >= 0)
+            nxt = np.where(rise, up, np.where(fall, down, nxt))
+            go = go | rise | fall
         stage = np.where(go, nxt, stage)
         t0 = np.where(go, t, t0)
         q_start = np.where(go[:, None], x[:, :6], q_start)
@@ -87,6 +97,9 @@ def to_numpy(ctrls: Controller) -> dict:
     if d["K"].ndim == 3:
         d = {k: v[None] for k, v in d.items()}
     d.update(switch=ctrls.switch, loop_to=ctrls.loop_to, switch_foot=tuple(getattr(ctrls, "switch_foot", ())))
+    trig = np.asarray(ctrls.trigger, np.float64) if ctrls.triggered else None
+    d.update(trigger=None if trig is None else (trig[None] if trig.ndim == 2 else trig),
+             successor=ctrls.successor, trigger_up=ctrls.trigger_up, trigger_down=ctrls.trigger_down)  # fmt: skip
     return d
 
 
