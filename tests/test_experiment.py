@@ -49,7 +49,8 @@ def test_shipped_experiments_resolve_and_round_trip(path):
 ROOT = Path(__file__).parent.parent
 # committed runs made under every option of today's but those added since (GA options marked quiet)
 CURRENT_RUNS = sorted([*(ROOT / "results" / "walking").glob("*_rules_cpu"), ROOT / "results" / "walking" /
-                       "walk_robust_staged_pd_cpu", ROOT / "results" / "standing" / "stand_robust_pd_cpu"])  # fmt: skip
+                       "walk_robust_staged_pd_cpu", ROOT / "results" / "standing" / "stand_robust_pd_cpu",
+                       ROOT / "results" / "standing" / "stand_step_cpu"])  # fmt: skip
 
 
 @pytest.mark.parametrize("run", CURRENT_RUNS, ids=[p.name for p in CURRENT_RUNS])
