@@ -30,9 +30,11 @@ from genomes.layout import (
     choice_option,
     full_target,
     host,
+    legs_equal,
     pd_gains_of,
     pd_matrix,
     per_type_option,
+    plain_stages,
     require,
 )
 from genomes.staged_linear import TARGET_NAMES
@@ -122,17 +124,28 @@ class StandStepEncoder(LayoutEncoder):
     def encode(self, controller: Controller) -> np.ndarray:
         c = host(controller)
         require(c["K"].shape[0] == 5, f"encode (stand_step): expected 5 stages, got {c['K'].shape[0]}")
-        same = (controller.switch, controller.switch_foot, controller.successor, controller.trigger_up,
-                controller.trigger_down)  # fmt: skip
+        structure = (controller.switch, controller.loop_to, controller.switch_foot, controller.successor,
+                     controller.trigger_up, controller.trigger_down)  # fmt: skip
         require(
-            controller.triggered and same == ("either", self.switch_foot, SUCCESSOR, UP, DOWN),
+            controller.triggered and structure == ("either", -1, self.switch_foot, SUCCESSOR, UP, DOWN),
             "encode (stand_step): the controller's stage structure is not this space's",
         )
-        w = np.asarray(controller.trigger, np.float64)[STAND]
-        kp, kd = pd_gains_of("encode (stand_step) stand", c["K"][STAND])
-        skp, skd = pd_gains_of("encode (stand_step) step", c["K"][FWD])
+        plain_stages("stand_step", c)  # no bias, ramps or rate targets
+        K, trig, name = c["K"], np.asarray(controller.trigger, np.float64), "encode (stand_step)"
+        same = lambda a, b: np.allclose(a, b, rtol=1e-6, atol=1e-6)  # noqa: E731
+        require(same(K[STAND], K[FWD_STANCE]) and same(K[STAND], K[BACK_STANCE]),
+                f"{name}: the stances hold the standing gains")  # fmt: skip
+        require(same(K[FWD], K[BACK]), f"{name}: both steps have the same gains")
+        require(same(c["target"][STAND], 0.0), f"{name}: the standing stage's target is the standing pose")
+        require(same(trig[1:], 0.0), f"{name}: only the standing stage has a trigger")
+        require(np.all(np.isinf(c["duration"][[STAND, FWD_STANCE, BACK_STANCE]])), f"{name}: the stances never end")
+        w = np.concatenate([legs_equal(f"{name}: trigger w", trig[STAND, :NJ]),
+                            legs_equal(f"{name}: trigger wd", trig[STAND, NJ:])])  # fmt: skip
+        kp, kd = pd_gains_of(f"{name} stand", K[STAND])
+        kp, kd = legs_equal(f"{name}: stand kp", kp), legs_equal(f"{name}: stand kd", kd)
+        skp, skd = pd_gains_of(f"{name} step", K[FWD])
         parts = {
-            "stand_kp": kp[:3], "stand_kd": kd[:3], "w": w[:3], "wd": w[NJ : NJ + 3],
+            "stand_kp": kp, "stand_kd": kd, "w": w[:3], "wd": w[3:],
             "step_kp": skp, "step_kd": skd,
             "fwd": c["target"][FWD, :NJ], "fwd_duration": c["duration"][FWD:FWD + 1],
             "back": c["target"][BACK, :NJ], "back_duration": c["duration"][BACK:BACK + 1],

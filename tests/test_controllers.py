@@ -29,39 +29,34 @@ def test_pd_is_diagonal_feedback():
         (lambda: ctl.staged([ctl.manual_pd()], [-1.0]), ConfigError),
         (lambda: ctl.staged([ctl.manual_pd()], [1.0], switch="sometimes"), ConfigError),
         (lambda: ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0], loop_to=2), ConfigError),
-        (
-            lambda: ctl.with_triggers(
-                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 6)), [1, -1], [1, -1]
-            ),
-            ShapeError,
-        ),
-        (
-            lambda: ctl.with_triggers(
-                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 12)), [2, -1], [1, -1]
-            ),
-            ConfigError,
-        ),
-        (
-            lambda: ctl.with_triggers(ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 12)), [1], [1]),
-            ConfigError,
-        ),
-        (
-            lambda: ctl.with_triggers(
-                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.full((2, 12), np.nan), [1, -1], [1, -1]
-            ),
-            ConfigError,
-        ),
-        (
-            lambda: ctl.with_triggers(
-                ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0]), np.zeros((2, 12)), [1, -1], [1, -1], successor=[0, 2]
-            ),
-            ConfigError,
-        ),
     ],
 )
 def test_bad_input_is_a_clear_error(make, error):
     with pytest.raises(error):
         make()
+
+
+def _two() -> ctl.Controller:
+    return ctl.staged([ctl.manual_pd()] * 2, [1.0, 1.0])
+
+
+@pytest.mark.parametrize(
+    "args, error",
+    [
+        ((_two(), np.zeros((2, 6)), [1, -1], [1, -1]), ShapeError),
+        ((_two(), np.zeros((2, 12)), [2, -1], [1, -1]), ConfigError),  # no stage 2
+        ((_two(), np.zeros((2, 12)), [1], [1]), ConfigError),  # one index for two stages
+        ((_two(), np.full((2, 12), np.nan), [1, -1], [1, -1]), ConfigError),
+        ((_two(), np.zeros((2, 12)), [1, -1], [1, -1], [0, 2]), ConfigError),  # successor past the last
+        ((ctl.manual_pd(), np.zeros((1, 12)), [-1], [-1]), ConfigError),  # one stage: nothing to switch to
+        ((_two(), np.zeros((2, 12)), [0, -1], [1, -1]), ConfigError),  # into its own stage: it would restart
+        ((_two(), np.zeros((2, 12)), [1.7, -1], [1, -1]), ConfigError),  # not an index
+        ((_two(), np.zeros((2, 12)), None, [1, -1]), ConfigError),
+    ],
+)
+def test_bad_triggers_are_clear_errors(args, error):
+    with pytest.raises(error, match="trigger|successor"):
+        ctl.with_triggers(*args)
 
 
 def test_staged_switches_on_time_and_cycles():
@@ -114,3 +109,16 @@ def test_an_untriggered_controller_is_as_before():
     assert not c.triggered and c.trigger is None
     assert c.quiet_fields == ("trigger", "successor", "trigger_up", "trigger_down")
     assert triggered().triggered and triggered().quiet_fields == ()
+
+
+def test_a_trigger_goes_first_and_a_successor_needs_triggers():
+    """On a step where stage 0's time is up (its successor: stage 2) and its trigger fires (stage 1), the
+    trigger wins; a `successor` set without triggers is not used (it is saved only with them)."""
+    c = triggered().replace(successor=(2, 1, 2))
+    _, s = ctl.act(c, ctl.init_state(jnp.zeros(12), 0.0), jnp.zeros(12).at[6].set(2.0), jnp.float32(0.5), False)
+    assert int(s.stage) == 1
+    _, s = ctl.act(c, ctl.init_state(jnp.zeros(12), 0.0), jnp.zeros(12), jnp.float32(0.5), False)
+    assert int(s.stage) == 2  # no trigger: the time switch, to the successor
+    plain = ctl.staged([ctl.manual_pd()] * 3, [0.1] * 3).replace(successor=(0, 1, 2))
+    _, s = ctl.act(plain, ctl.init_state(jnp.zeros(12), 0.0), jnp.zeros(12), jnp.float32(0.5), False)
+    assert int(s.stage) == 1  # the plain order

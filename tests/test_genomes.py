@@ -189,6 +189,13 @@ def outside(enc) -> list[C.Controller]:
         out.append(C.staged([C.manual_pd()] * 5, [0.5] * 5, switch="either"))  # no triggers
         out.append(good.replace(trigger_up=(2, -1, -1, -1, -1)))  # another stage structure
         out.append(good.replace(K=good.K.at[1, 0, 1].set(7.0)))  # a coupled gain: not a PD law
+        out.append(good.replace(K=good.K.at[2, 0, 0].add(5.0)))  # a stance with gains of its own
+        out.append(good.replace(K=good.K.at[3].set(good.K[1] * 2.0)))  # steps with gains of their own
+        out.append(good.replace(trigger=good.trigger.at[2, 6].set(1.0)))  # a stance that triggers
+        out.append(good.replace(trigger=good.trigger.at[0, 0].add(1.0)))  # legs that trigger apart
+        out.append(good.replace(duration=good.duration.at[2].set(1.0)))  # a stance that ends
+        out.append(good.replace(target=good.target.at[0, 1].set(0.2)))  # standing away from the pose
+        out.append(good.replace(ramp=good.ramp.at[1].set(0.1)))  # a ramp this space has not
     else:
         S = enc.stages
         wrong = "touchdown" if enc.switch != "touchdown" else "time"

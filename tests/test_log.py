@@ -8,6 +8,7 @@ import dataclasses
 import functools
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -114,6 +115,42 @@ def test_spec_round_trips_exactly():
     for k in ("K", "target", "bias", "duration", "ramp"):
         a, b = np.asarray(getattr(c, k)), np.asarray(getattr(back, k))
         assert a.dtype == b.dtype == np.float32 and np.array_equal(a, b)
+
+
+def _triggered_dict() -> dict:
+    w = np.zeros((2, 12))
+    w[0, 6] = 1.0
+    c = ctl.with_triggers(ctl.staged([ctl.manual_pd()] * 2, [np.inf, np.inf]), w, [1, -1], [-1, -1], [0, 1])
+    return json.loads(spec_io.dumps(spec_io.controller_to_dict(c)))
+
+
+def test_a_triggered_controller_round_trips_and_a_plain_one_has_no_trigger_keys():
+    back = spec_io.controller_from_dict(_triggered_dict())
+    assert (back.trigger_up, back.trigger_down, back.successor) == ((1, -1), (-1, -1), (0, 1))
+    assert np.asarray(back.trigger)[0, 6] == 1.0 and back.triggered
+    plain = spec_io.controller_to_dict(ctl.manual_pd())
+    assert not {"trigger", "successor", "trigger_up", "trigger_down"} & set(plain)
+
+
+@pytest.mark.parametrize(
+    "edit, where",
+    [
+        (lambda d: d.update(trigger_up=[1]), "trigger_up"),
+        (lambda d: d.update(trigger_up=[1.5, -1]), "trigger_up[0]"),
+        (lambda d: d.update(trigger_down="no"), "trigger_down"),
+        (lambda d: d.update(trigger=[[0.0] * 11] * 2), "trigger"),
+        (lambda d: d.update(trigger=[["x"] * 12] * 2), "trigger[0][0]"),
+        (lambda d: d.pop("trigger"), "missing field"),
+        (lambda d: (d.pop("trigger_up"), d.pop("trigger_down")), "unknown field"),  # a successor alone
+        (lambda d: d.update(successor=[0, 5]), "successor"),
+    ],
+)
+def test_bad_trigger_fields_are_one_line_errors_naming_them(edit, where):
+    d = _triggered_dict()
+    edit(d)
+    with pytest.raises(ConfigError, match=re.escape(where)) as e:
+        spec_io.controller_from_dict(d)
+    assert "\n" not in str(e.value) and str(e.value).count("controller") == 1, str(e.value)
 
 
 @pytest.mark.parametrize(

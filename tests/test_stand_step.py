@@ -1,6 +1,7 @@
 """The stander that steps (genomes/stand_step.py) on the body of experiments/stand_step.toml, in native
-MuJoCo (cheap; tests/test_native.py holds native's triggers to MJX's): its seed genome steps the way
-each push went, only after the push, and stands; unpushed it never steps."""
+MuJoCo (cheap; tests/test_native.py holds native's triggers to MJX's): its seed genome and the committed
+CPU champion (results/standing.md) step the way each push went, only after the push, and stand;
+unpushed they never step."""
 
 import dataclasses
 import json
@@ -18,11 +19,14 @@ from mjx_biped.sim.settle import settled_qpos
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture(scope="module")
-def pushed():
-    """The seed genome from 2 perturbed starts under 0, +60 and -60 N s (1 ms at 1 s), 3 s."""
+GENOMES = {"seed": "experiments/stand_step_seed.json", "cpu_champion": "results/standing/stand_step_cpu/champion.json"}
+
+
+@pytest.fixture(scope="module", params=sorted(GENOMES))
+def pushed(request):
+    """The genome from 2 perturbed starts under 0, +60 and -60 N s (1 ms at 1 s), 3 s."""
     exp = experiment.load(ROOT / "experiments" / "stand_step.toml")
-    genome = np.asarray(json.loads((ROOT / "experiments" / "stand_step_seed.json").read_text())["genome"])
+    genome = np.asarray(json.loads((ROOT / GENOMES[request.param]).read_text())["genome"])
     model = native_model(exp.biped)
     q, v = perturb.draw(settled_qpos(model), exp.start_noise, 2, (5, 5))
     impulses = np.repeat([0.0, 60.0, -60.0], 2)

@@ -243,13 +243,14 @@ def controller_from_dict(value: Any, path: str = "controller") -> Controller:
     feet = tuple(integer(f, f"{path}.switch_foot[{i}]") for i, f in enumerate(d["switch_foot"]))
     if len(feet) not in (0, n) or not all(f in (-1, 0, 1) for f in feet):
         raise _err(f"{path}.switch_foot", f"expected [] or {n} of -1, 0, 1", d["switch_foot"])
+    if triggered:  # read here: a bad one is named by its own path, once
+        ints = {k: _ints(d[k], f"{path}.{k}") for k in _TRIGGER_KEYS[1:]}
+        trigger = array(d["trigger"], f"{path}.trigger", 2)
     try:
         stages = [ctl.linear(K[i], target[i], bias[i]) for i in range(n)]
         c = ctl.staged(stages, duration, ramp, switch, loop_to).replace(switch_foot=feet)
         if triggered:
-            ints = {k: _ints(d[k], f"{path}.{k}") for k in _TRIGGER_KEYS[1:]}
-            c = ctl.with_triggers(c, array(d["trigger"], f"{path}.trigger", 2), ints["trigger_up"],
-                                  ints["trigger_down"], ints["successor"])  # fmt: skip
+            c = ctl.with_triggers(c, trigger, ints["trigger_up"], ints["trigger_down"], ints["successor"])
         return c
     except BipedError as e:
         raise ConfigError(f"{path}: {e}") from None

@@ -177,14 +177,23 @@ def with_triggers(
     ctrl: Controller, trigger, up: Sequence[int], down: Sequence[int], successor: Sequence[int] = ()
 ) -> Controller:
     """`ctrl` with state triggers (weights (S, 12); per stage the stages of w.x >= 1 and <= -1, -1
-    none) and optionally its own `successor` per stage (itself: hold)."""
+    none; never the stage itself) and optionally its own `successor` per stage (itself: hold)."""
     n = ctrl.n_stages
-    trigger = _finite("trigger", np.asarray(trigger, dtype=np.float64))
+    if n < 2:
+        raise ConfigError(f"trigger: a triggered controller needs at least 2 stages, got {n}")
+    trigger = np.asarray(trigger, dtype=np.float64)
     if trigger.shape != (n, NX):
         raise ShapeError(f"trigger: expected shape ({n}, 12), got {trigger.shape}")
+    if not np.all(np.isfinite(trigger)):
+        raise ConfigError("trigger: the trigger weights must be finite")
     for name, seq, low in (("trigger_up", up, -1), ("trigger_down", down, -1), ("successor", successor, 0)):
-        if len(seq) not in ((0, n) if name == "successor" else (n,)) or not all(low <= int(i) < n for i in seq):
-            raise ConfigError(f"{name}: expected {n} stage indices ({low} to {n - 1}), got {list(seq)}")
+        ok = isinstance(seq, (list, tuple)) and len(seq) in ((0, n) if name == "successor" else (n,))
+        ok = ok and all(isinstance(i, (int, np.integer)) and not isinstance(i, bool) and low <= i < n for i in seq)
+        if ok and name != "successor":
+            ok = all(int(i) != s for s, i in enumerate(seq))  # a trigger into its own stage would restart it
+        if not ok:
+            raise ConfigError(f"{name}: expected {n} integer stage indices ({low} to {n - 1}, no stage its own "
+                              f"trigger's), got {seq!r}")  # fmt: skip
     return ctrl.replace(
         trigger=jnp.asarray(trigger, jnp.float32),
         trigger_up=tuple(int(i) for i in up),
@@ -224,7 +233,7 @@ def act(
             "touchdown": touchdown,
             "either": (elapsed >= ctrl.duration[s]) | touchdown,
         }[ctrl.switch]
-        if ctrl.successor:
+        if ctrl.triggered and ctrl.successor:  # set with the triggers (with_triggers), saved with them
             nxt = jnp.asarray(ctrl.successor, jnp.int32)[s]
         else:
             nxt = jnp.where(s == n - 1, ctrl.loop_to if ctrl.loop_to >= 0 else s, s + 1)

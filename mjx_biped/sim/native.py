@@ -68,7 +68,7 @@ def act(ctrl: dict, stage, t0, q_start, x, t, touchdown):
         time_up = elapsed >= duration[rows, stage]
         due = {"time": time_up, "touchdown": touchdown, "either": time_up | touchdown}[ctrl["switch"]]
         loop_to = ctrl["loop_to"]
-        if ctrl["successor"]:
+        if ctrl["trigger"] is not None and ctrl["successor"]:
             nxt = np.asarray(ctrl["successor"], np.int64)[stage]
         else:
             nxt = np.where(stage == n - 1, loop_to if loop_to >= 0 else stage, stage + 1)
