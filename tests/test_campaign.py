@@ -81,12 +81,13 @@ def _history(path: Path) -> list[dict]:
 
 def test_a_campaign_stops_at_its_box_packs_and_resumes_to_the_bits_of_an_uninterrupted_run(campaign, capsys):
     root = campaign
-    # the sweep gets SIGINT at 40 - 10 - 5 = 25 s: room to start and run a generation on a loaded CPU. The
+    # the sweep gets SIGINT at 32 - 10 - 5 = 17 s: room to start and run a generation on a loaded CPU (its
+    # start takes 3-6 s here; 40 s made this the suite's longest test, near the 60 s bound). The
     # piece ignores SIGINT, as one started by `nohup ... &` does: its sweep must not inherit that (it ran on
     # to the kill, and every generation since its last checkpoint was lost)
     ignored = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        assert _piece(root, 40, "out1", "--fresh") == 0
+        assert _piece(root, 32, "out1", "--fresh") == 0
     finally:
         signal.signal(signal.SIGINT, ignored)
     out1 = root / "out1"
