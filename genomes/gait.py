@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from genomes.base import register
-from genomes.layout import Layout, LayoutEncoder, block, bounds_option, int_option, require
+from genomes.layout import Layout, LayoutEncoder, block, bounds_option, durations_option, int_option, require
 from mjx_biped.sim.controllers import NJ, NX, Controller
 from mjx_biped.sim.model import CALF_LEN, THIGH_LEN
 
@@ -111,8 +111,7 @@ class GaitEncoder(LayoutEncoder):
         fb = bounds_option("feedback_bounds", feedback_bounds)
         pitch, thigh = bounds_option("pitch_bounds", pitch_bounds), bounds_option("thigh_bounds", thigh_bounds)
         knee, bias = bounds_option("knee_bounds", knee_bounds), bounds_option("bias_bounds", bias_bounds)
-        dur = bounds_option("duration_bounds", duration_bounds)
-        require(dur[0] > 0, "genome.duration_bounds: durations must be > 0")
+        dur = durations_option("duration_bounds", duration_bounds)
         pb = np.array(_phase_bounds(pitch, thigh, knee, bias, dur), np.float64)  # (7, 2)
         self.layout = Layout(
             [

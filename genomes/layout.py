@@ -35,6 +35,13 @@ def bounds_option(name: str, value) -> tuple[float, float]:
     return lo, hi
 
 
+def durations_option(name: str, value) -> tuple[float, float]:
+    """Stage-duration bounds: as `bounds_option`, and the low end > 0 (a stage of no time never ends)."""
+    lo, hi = bounds_option(name, value)
+    require(lo > 0, f"genome.{name}: durations must be > 0")
+    return lo, hi
+
+
 def positive_option(name: str, value) -> float:
     try:
         v = float(value)

@@ -23,8 +23,8 @@ from genomes.layout import (
     angle_bounds,
     block,
     bool_option,
-    bounds_option,
     duration_blocks,
+    durations_option,
     full_target,
     host_stages,
     int_option,
@@ -63,8 +63,7 @@ class StagedLinearEncoder(LayoutEncoder):
         self.loop_to = loop_option(loop_to, self.stages)
         self.k_angle_max = positive_option("k_angle_max", k_angle_max)
         self.k_rate_max = positive_option("k_rate_max", k_rate_max)
-        self.duration_bounds = bounds_option("duration_bounds", duration_bounds)
-        require(self.duration_bounds[0] > 0, "genome.duration_bounds: durations must be > 0")
+        self.duration_bounds = durations_option("duration_bounds", duration_bounds)
         self.targets = bool_option("targets", targets)
         self.angle_max = per_type_option("angle_max", angle_max)
         S, kb = self.stages, k_bound(self.k_angle_max, self.k_rate_max)

@@ -27,6 +27,7 @@ from genomes.layout import (
     bounds_option,
     choice_option,
     duration_blocks,
+    durations_option,
     full_target,
     host_stages,
     int_option,
@@ -36,7 +37,6 @@ from genomes.layout import (
     pd_matrix,
     per_type_option,
     plain_stages,
-    require,
     stage_durations,
     stage_names,
     switch_option,
@@ -88,8 +88,7 @@ class StagedPDEncoder(LayoutEncoder):
         self.kp_bounds = bounds_option("kp_bounds", kp_bounds)
         self.kd_bounds = bounds_option("kd_bounds", kd_bounds)
         self.angle_max = per_type_option("angle_max", angle_max)
-        self.duration_bounds = bounds_option("duration_bounds", duration_bounds)
-        require(self.duration_bounds[0] > 0, "genome.duration_bounds: durations must be > 0")
+        self.duration_bounds = durations_option("duration_bounds", duration_bounds)
         S, ng = self.stages, 3 if self.legs == "shared" else NJ
         lo, hi = angle_bounds(self.angle_max)
         self.layout = Layout(

@@ -28,6 +28,7 @@ from genomes.layout import (
     both_legs,
     bounds_option,
     choice_option,
+    durations_option,
     full_target,
     host,
     legs_equal,
@@ -70,8 +71,7 @@ class StandStepEncoder(LayoutEncoder):
         self.kp_bounds = bounds_option("kp_bounds", kp_bounds)
         self.kd_bounds = bounds_option("kd_bounds", kd_bounds)
         self.angle_max = per_type_option("angle_max", angle_max)
-        self.duration_bounds = bounds_option("duration_bounds", duration_bounds)
-        require(self.duration_bounds[0] > 0, "genome.duration_bounds: durations must be > 0")
+        self.duration_bounds = durations_option("duration_bounds", duration_bounds)
         self.trigger_bounds = bounds_option("trigger_bounds", trigger_bounds)
         self.trigger_rate_bounds = bounds_option("trigger_rate_bounds", trigger_rate_bounds)
         lo, hi = angle_bounds(self.angle_max)

@@ -33,6 +33,7 @@ from genomes.layout import (
     bool_option,
     bounds_option,
     choice_option,
+    durations_option,
     full_target,
     host_stages,
     int_option,
@@ -82,8 +83,7 @@ class TrajectoryPDEncoder(LayoutEncoder):
         self.kp_bounds = bounds_option("kp_bounds", kp_bounds)
         self.kd_bounds = bounds_option("kd_bounds", kd_bounds)
         self.angle_max = per_type_option("angle_max", angle_max)
-        self.duration_bounds = bounds_option("duration_bounds", duration_bounds)
-        require(self.duration_bounds[0] > 0, "genome.duration_bounds: durations must be > 0")
+        self.duration_bounds = durations_option("duration_bounds", duration_bounds)
         self.bias_max = positive_option("bias_max", bias_max)
         S, ng = self.stages, 3 if self.legs == "shared" else NJ
         G = S if self.gains == "per_stage" else 1

@@ -24,12 +24,12 @@ import numpy as np
 
 from mjx_biped.errors import LogError
 from mjx_biped.log import layout
+from mjx_biped.sim.controllers import SWITCH_TABLES
 
 NON_FINITE = "non_finite"
 _STRINGS = ("inf", "-inf", "nan")
 _CHANGED = (layout.SCHEMAS[layout.CHAMPION], layout.SCHEMAS[layout.FITNESS], layout.SCHEMAS[layout.SUMMARY])
 _STAGE = ("K", "target", "bias", "duration", "ramp")
-_TRIGGERED = ("successor", "trigger_up", "trigger_down")  # a triggered controller's switches (and "trigger")
 
 
 def _escape(key: str) -> str:
@@ -82,7 +82,7 @@ def _controller_out(c: dict) -> dict:
                "duration": c["duration"][s], "ramp": c["ramp"][s]} for s in range(K.shape[0])]  # fmt: skip
     out = {"switch": c["switch"], "loop_to": c["loop_to"], "switch_foot": c["switch_foot"]}
     if "trigger" in c:  # only a triggered controller has them: other logs are as before
-        out.update({k: c[k] for k in _TRIGGERED})
+        out.update({k: c[k] for k in SWITCH_TABLES})
         for s, w in zip(stages, c["trigger"], strict=True):
             s["trigger"] = w
     return {**out, "K_shape": list(K.shape[1:]), "stages": stages}
@@ -145,7 +145,7 @@ def _controller_in(c: dict, where: str) -> dict:
     out = {"switch": c["switch"], "loop_to": c["loop_to"], "switch_foot": c["switch_foot"], "K": K}
     out.update({k: [s[k] for s in c["stages"]] for k in _STAGE[1:]})
     if "trigger_up" in c:
-        out.update({k: c.get(k, []) for k in _TRIGGERED})
+        out.update({k: c.get(k, []) for k in SWITCH_TABLES})
         out["trigger"] = [s.get("trigger", []) for s in c["stages"]]
     return out
 

@@ -225,7 +225,7 @@ def controller_from_dict(value: Any, path: str = "controller") -> Controller:
     d = {"switch_foot": [], **obj(value, path)}  # logs before switch_foot: either foot everywhere
     triggered = "trigger_up" in d
     obj(d, path, ("switch", "loop_to", "switch_foot", "K", "target", "bias", "duration", "ramp")
-        + (_TRIGGER_KEYS if triggered else ()))  # fmt: skip
+        + (("trigger", *ctl.SWITCH_TABLES) if triggered else ()))  # fmt: skip
     K = array(d["K"], f"{path}.K", 3)
     n = K.shape[0]
     if n < 1:
@@ -244,7 +244,7 @@ def controller_from_dict(value: Any, path: str = "controller") -> Controller:
     if len(feet) not in (0, n) or not all(f in (-1, 0, 1) for f in feet):
         raise _err(f"{path}.switch_foot", f"expected [] or {n} of -1, 0, 1", d["switch_foot"])
     if triggered:  # read here: a bad one is named by its own path, once
-        ints = {k: _ints(d[k], f"{path}.{k}") for k in _TRIGGER_KEYS[1:]}
+        ints = {k: _ints(d[k], f"{path}.{k}") for k in ctl.SWITCH_TABLES}
         trigger = array(d["trigger"], f"{path}.trigger", 2)
     try:
         stages = [ctl.linear(K[i], target[i], bias[i]) for i in range(n)]
@@ -254,9 +254,6 @@ def controller_from_dict(value: Any, path: str = "controller") -> Controller:
         return c
     except BipedError as e:
         raise ConfigError(f"{path}: {e}") from None
-
-
-_TRIGGER_KEYS = ("trigger", "successor", "trigger_up", "trigger_down")
 
 
 def _ints(value: Any, path: str) -> tuple[int, ...]:

@@ -27,6 +27,8 @@ from mjx_biped.errors import ConfigError, ShapeError
 from mjx_biped.struct import pytree, static_field
 
 SWITCH_MODES = ("time", "touchdown", "either")
+# a triggered controller's static per-stage switch tables (`with_triggers`), beside its `trigger` weights
+SWITCH_TABLES = ("successor", "trigger_up", "trigger_down")
 NJ, NX = 6, 12
 
 
@@ -54,7 +56,7 @@ class Controller:
     @property
     def quiet_fields(self) -> tuple[str, ...]:
         """Fields a record leaves out: the triggers' of an untriggered controller (records as before them)."""
-        return () if self.triggered else ("trigger", "successor", "trigger_up", "trigger_down")
+        return () if self.triggered else ("trigger", *SWITCH_TABLES)
 
     @property
     def triggered(self) -> bool:
