@@ -28,7 +28,7 @@ from mcap.writer import Writer
 from mjx_biped import provenance
 from mjx_biped.cli.main import main
 from mjx_biped.errors import ConfigError, LogError
-from mjx_biped.log import ChampionLogger, embedded, frames, layout, read_log, schema_check
+from mjx_biped.log import ChampionLogger, RunLog, embedded, frames, layout, read_log, schema_check
 from mjx_biped.problem import evaluate, spec_io
 from mjx_biped.problem.champion import ChampionRecord, RunSpec
 from mjx_biped.problem.resimulate import Resimulator
@@ -470,11 +470,16 @@ def test_a_log_without_generations_says_so(tmp_path):
         log.get()
 
 
+@functools.cache
+def _undamaged() -> tuple[bytes, RunLog]:
+    """The shared log's bytes and its reading, once (each read is ~20 ms: 300 examples)."""
+    return shared_log().read_bytes(), read_log(shared_log())
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_damaged_bytes_only_ever_raise_log_error(data):
-    original = shared_log().read_bytes()
-    full = read_log(shared_log())
+    original, full = _undamaged()
     kind = data.draw(st.sampled_from(["truncate", "flip", "overwrite"]))
     b = bytearray(original)
     if kind == "truncate":

@@ -24,6 +24,7 @@ from mjx_biped.log import annotate, layout
 from mjx_biped.log import mcap_records as mr
 from mjx_biped.log.reader import read_log
 from mjx_biped.sim import perturb
+from mjx_biped.sim.disturbance import Push
 from mjx_biped.tools import robustness
 
 FLIPPER = Path(__file__).resolve().parents[1] / "results" / "walking" / "walk_flipper_cpu" / "champions.mcap"
@@ -53,6 +54,7 @@ def test_the_report_runs_both_simulators_from_the_same_seeded_starts(tmp_path, c
     log = read_log(FLIPPER)
     rep = robustness.report(log, starts=3, seed=7)
     assert rep["starts"] == 3 and rep["steps_rule"] == "walking" and rep["scenarios"] == 1
+    assert rep["pushes"] == robustness.push_labels(log.spec().scenarios) and len(rep["pushes"]) == 1
     for name in ("mjx", "native"):
         a = rep[name]["all"]
         assert 0.0 <= a["stands"] <= 1.0 and a["steps"]["min"] <= a["steps"]["median"] <= a["steps"]["max"]
@@ -84,6 +86,24 @@ def test_the_report_runs_both_simulators_from_the_same_seeded_starts(tmp_path, c
     assert path.read_bytes() == before
     assert main(["robust", str(FLIPPER), "--starts", "0", "--out", str(tmp_path / "no.json")]) == 2
     assert not (tmp_path / "no.json").exists()
+
+
+def test_the_table_has_a_row_per_scenario_with_its_pushes():
+    """Every scenario gets its row (the CLI printed the first four), labelled with its pushes; a report
+    written before it held them (the committed one) prints its rows unlabelled."""
+    pushes = Push(force=np.array([[0.0, 0.0], [20000.0, 0.0], [-300.0, 50.0]]),
+                  start=np.array([[1.0, 1.0], [1.0, 2.0], [0.5, 2.0]]),
+                  length=np.array([[0.001, 0.001], [0.001, 0.001], [0.2, 0.001]]))  # fmt: skip
+    labels = robustness.push_labels(pushes)
+    assert labels == ["none", "+20 N s at 1 s", "-60 N s at 0.5 s over 200 ms; +0.05 N s at 2 s"]
+    a = REPORT["mjx"]["all"]
+    many = {**REPORT, "scenarios": 6, "pushes": labels * 2, "mjx": {"all": a, "per_scenario": [a] * 6}}
+    many.pop("native", None)
+    rows = [ln for ln in robustness.lines(many) if ln.startswith("  mjx s")]
+    assert [ln.split()[1] for ln in rows] == [f"s{k}" for k in range(6)]
+    assert [ln.endswith(lb) for ln, lb in zip(rows, labels * 2, strict=True)] == [True] * 6
+    old = [ln for ln in robustness.lines(REPORT) if " s0 " in ln]
+    assert "pushes" not in REPORT and old and all(ln == ln.rstrip() and "N s" not in ln for ln in old)
 
 
 def _same_log(old, new) -> None:

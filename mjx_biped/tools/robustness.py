@@ -41,6 +41,18 @@ def _tiled(a: np.ndarray, e: int, n: int) -> np.ndarray:
     return np.repeat(np.asarray(a), n, axis=0) if np.ndim(a) and np.shape(a)[0] == e else np.asarray(a)
 
 
+def push_labels(pushes: Any) -> list[str]:
+    """One line per scenario of (E, P) pushes: each push's impulse and start ("none" where it has none)."""
+    force = np.atleast_2d(np.asarray(pushes.force, np.float64))
+    start, length = (np.broadcast_to(np.asarray(a, np.float64), force.shape) for a in (pushes.start, pushes.length))
+    out = []
+    for f, t, n in zip(force, start, length, strict=True):
+        parts = [f"{fi * ni:+.3g} N s at {ti:.3g} s" + (f" over {ni * 1e3:.3g} ms" if ni > 1.5e-3 else "")
+                 for fi, ti, ni in zip(f, t, n, strict=True) if fi * ni != 0.0]  # fmt: skip
+        out.append("; ".join(parts) or "none")
+    return out
+
+
 def report(log: RunLog, generation: int | None = None, starts: int = 32, seed: int = 0,
            noise: perturb.StartNoise | None = None, steps_rule: str = "walking",
            with_native: bool = True) -> dict[str, Any]:  # fmt: skip
@@ -62,6 +74,7 @@ def report(log: RunLog, generation: int | None = None, starts: int = 32, seed: i
         "generation": gen.generation, "starts": starts, "seed": seed, "noise": dataclasses.asdict(noise),
         "steps_rule": cfg.steps, "start": cfg.start, "scenarios": e, "duration": cfg.duration,
         "logged_steps": [int(s) for s in gen.summary["metrics"].get("steps", [])],
+        "pushes": push_labels(spec.scenarios),
     }  # fmt: skip
     with jax.default_device(jax.devices("cpu")[0]):
         m = jax.device_get(episode.rollout(biped, ctrls, pushes, cfg, jnp.asarray(q, jnp.float32),
@@ -80,7 +93,8 @@ def report(log: RunLog, generation: int | None = None, starts: int = 32, seed: i
 
 
 def lines(rep: dict[str, Any]) -> list[str]:
-    """The report as a table: one row per backend over all scenarios, then the first scenarios."""
+    """The report as a table: per backend a row over all scenarios, then one per scenario with its pushes
+    (a report written before it held them: the scenario's number alone)."""
     s = lambda d, f="{:.3g}": f"{f.format(d['median'])} [{f.format(d['min'])}-{f.format(d['max'])}]"  # noqa: E731
     head = (f"generation {rep['generation']}: {rep['starts']} perturbed starts (seed {rep['seed']}, {rep['start']} "
             f"start, half-widths {rep['noise']}) x {rep['scenarios']} scenario(s) of {rep['duration']:g} s; "
@@ -89,8 +103,12 @@ def lines(rep: dict[str, Any]) -> list[str]:
     for name in ("mjx", "native"):
         if name not in rep:
             continue
-        rows = [("all", rep[name]["all"])] + [(f"s{k}", p) for k, p in enumerate(rep[name]["per_scenario"][:4])]
-        for label, a in rows:
+        per = rep[name]["per_scenario"]
+        labels = rep.get("pushes") if isinstance(rep.get("pushes"), list) else []
+        rows = [("all", rep[name]["all"], "")] + [
+            (f"s{k}", p, labels[k] if k < len(labels) and isinstance(labels[k], str) else "") for k, p in enumerate(per)
+        ]
+        for label, a, pushes in rows:
             out.append(f"  {name + ' ' + label:10} {a['stands']:7.0%}  {s(a['steps'], '{:.0f}'):>22}  "
-                       f"{s(a['distance']):>22}  {s(a['speed']):>22}")  # fmt: skip
+                       f"{s(a['distance']):>22}  {s(a['speed']):>22}  {pushes}".rstrip())  # fmt: skip
     return out
