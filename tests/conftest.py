@@ -19,9 +19,12 @@ from mjx_biped.run import loop as run_loop  # noqa: E402
 from mjx_biped.sim import model  # noqa: E402
 
 # Compiled programs shared within the test session: XLA's persistent compilation cache in a fresh folder
-# of this session's (never the user's), for programs that take 2 s or more to compile (the MJX ones:
-# a module after another finds them compiled). The toy's programs compile afresh, so the tests that
-# count compiles see every one. The traced-program cache (`run.program_cache`) stays off: the run
+# of this session's (never the user's), for every program however short its compile: a module after
+# another finds the MJX ones compiled, and the ~4000 small ones (JAX's op-by-op programs, the GA's and
+# the encoders'), which each module compiled again after `jax.clear_caches`, are read back (measured: the
+# suite's compile seconds of programs under 1 s 125 -> 84 s, docs/perf-notes.md). A program read back
+# still counts as a compile where tests count them (JAX's compile event spans the read), and
+# `_cache_size` counts what jit holds. The traced-program cache (`run.program_cache`) stays off: the run
 # loop's tests exercise its compile path. tests/test_program_cache.py and test_bench_figures.py set
 # their own folders for what they check. Every CLI call in this process (and every child it starts)
 # uses the same folder.
@@ -34,7 +37,7 @@ if not _SESSION_CACHE:
 os.environ["MJX_BIPED_COMPILE_CACHE"] = _SESSION_CACHE
 os.environ["MJX_BIPED_PROGRAM_CACHE"] = "off"
 jax.config.update("jax_compilation_cache_dir", _SESSION_CACHE)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 
 
 @pytest.fixture(scope="session")

@@ -47,7 +47,7 @@ import mjx_biped  # the pin first, as conftest
 import jax
 if os.environ.get("MJX_BIPED_TEST_SESSION_CACHE"):
     jax.config.update("jax_compilation_cache_dir", os.environ["MJX_BIPED_TEST_SESSION_CACHE"])
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.0)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 """
 
 
