@@ -680,24 +680,20 @@ def test_vmapped_states_and_params_match_each_alone():
         GAOptions(mutation_rate=r, mutation_scale=m, blx_alpha=x, sigma_max=sm).params(G)
         for r, m, x, sm in ((0.1, 0.5, 0.0, 10.0), (0.5, 1.0, 0.5, 2.0), (1.0, 3.0, 2.0, 5.0))
     ]
-    # one generation from generation 0, and one more from there (the elites then carry a fitness)
-    step = jax.jit(gens.step)
-    vstep = jax.jit(jax.vmap(gens.step, in_axes=(0, 0, None)))
-    vs, vstats = vstep(_stack(states), _stack(params), None)
-    vs2, vstats2 = vstep(vs, _stack(params), None)
-    for i, (s, p) in enumerate(zip(states, params, strict=True)):
-        one, st1 = step(s, p, None)
-        two, st2 = step(one, p, None)
-        pick = lambda t: jax.tree_util.tree_map(lambda x: x[i], t)  # noqa: B023
-        assert_trees_equal((pick(vs), pick(vstats)), (one, st1))
-        assert_trees_equal((pick(vs2), pick(vstats2)), (two, st2))
-    assert not np.array_equal(np.asarray(vs2.ga.pool.genomes[0]), np.asarray(vs2.ga.pool.genomes[1]))
-    # the sweep's ahead-of-time chunk (batched, vmapped k-generation scans): the same two generations
+    # the sweep's ahead-of-time chunk (batched: a vmapped k-generation scan), two generations: one from
+    # generation 0 and one more from there (the elites then carry a fitness), member by member the two
+    # generations alone (a vmapped single step is no program of the runner's)
     chunk = gens.compile(_stack(states), _stack(params), None, 2, batched=True)
     assert gens.compile(_stack(states), _stack(params), None, 2, batched=True) is chunk
     bs, bstats = chunk(_stack(states), _stack(params), None)
-    assert_trees_equal(bs, vs2)
-    assert_trees_equal(bstats, jax.tree_util.tree_map(lambda x, y: jnp.stack([x, y], axis=1), vstats, vstats2))
+    step = jax.jit(gens.step)
+    for i, (s, p) in enumerate(zip(states, params, strict=True)):
+        one, st1 = step(s, p, None)
+        two, st2 = step(one, p, None)
+        pick = lambda t, g=None: jax.tree_util.tree_map(lambda x: x[i] if g is None else x[i, g], t)  # noqa: B023
+        assert_trees_equal(pick(bs), two)
+        assert_trees_equal((pick(bstats, 0), pick(bstats, 1)), (st1, st2))
+    assert not np.array_equal(np.asarray(bs.ga.pool.genomes[0]), np.asarray(bs.ga.pool.genomes[1]))
 
 
 # ---------------------------------------------------------------- bad options
