@@ -20,7 +20,7 @@ from mjx_biped.sim import model  # noqa: E402
 
 # Compiled programs shared within the test session: XLA's persistent compilation cache in a fresh folder
 # of this session's (never the user's), for every program however short its compile: a module after
-# another finds the MJX ones compiled, and the ~4000 small ones (JAX's op-by-op programs, the GA's and
+# another finds the MJX ones compiled, and the ~3900 small ones (JAX's op-by-op programs, the GA's and
 # the encoders'), which each module compiled again after `jax.clear_caches`, are read back (measured: the
 # suite's compile seconds of programs under 1 s 125 -> 84 s, docs/perf-notes.md). A program read back
 # still counts as a compile where tests count them (JAX's compile event spans the read), and

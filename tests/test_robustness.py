@@ -102,8 +102,14 @@ def test_the_table_has_a_row_per_scenario_with_its_pushes():
     rows = [ln for ln in robustness.lines(many) if ln.startswith("  mjx s")]
     assert [ln.split()[1] for ln in rows] == [f"s{k}" for k in range(6)]
     assert [ln.endswith(lb) for ln, lb in zip(rows, labels * 2, strict=True)] == [True] * 6
-    old = [ln for ln in robustness.lines(REPORT) if " s0 " in ln]
-    assert "pushes" not in REPORT and old and all(ln == ln.rstrip() and "N s" not in ln for ln in old)
+    before = {k: v for k, v in REPORT.items() if k != "pushes"}
+    old = robustness.lines(before)
+    assert not old[1].endswith("pushes") and robustness.lines(many)[1].endswith("pushes")
+    rows = [ln for ln in old if " s0 " in ln]
+    assert rows and all(ln == ln.rstrip() and "N s" not in ln for ln in rows)
+    wide = {**many, "scenarios": 120, "pushes": ["none"] * 120, "mjx": {"all": a, "per_scenario": [a] * 120}}
+    table = robustness.lines(wide)
+    assert len({ln.index("%") for ln in table[2:]}) == 1  # "mjx s119" widens the label column for every row
 
 
 def _same_log(old, new) -> None:

@@ -50,6 +50,7 @@ REPORT = {
         "scenarios": {"type": "integer", "minimum": 1},
         "duration": _NUMBER,
         "logged_steps": {"type": "array", "items": {"type": "integer"}},
+        "pushes": {"type": "array", "items": {"type": "string"}},
         "mjx": _BACKEND,
         "native": _BACKEND,
     },

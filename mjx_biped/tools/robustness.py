@@ -18,6 +18,8 @@ import numpy as np
 
 from mjx_biped.log.reader import RunLog
 from mjx_biped.sim import episode, native, perturb
+from mjx_biped.sim.disturbance import SEED_LENGTH
+from mjx_biped.tools.pushes import pushes_of
 from mjx_biped.tools.replay import champion_controller, rebuild
 
 STEP_RULES = ("walking", "logged")
@@ -42,15 +44,12 @@ def _tiled(a: np.ndarray, e: int, n: int) -> np.ndarray:
 
 
 def push_labels(pushes: Any) -> list[str]:
-    """One line per scenario of (E, P) pushes: each push's impulse and start ("none" where it has none)."""
-    force = np.atleast_2d(np.asarray(pushes.force, np.float64))
-    start, length = (np.broadcast_to(np.asarray(a, np.float64), force.shape) for a in (pushes.start, pushes.length))
-    out = []
-    for f, t, n in zip(force, start, length, strict=True):
-        parts = [f"{fi * ni:+.3g} N s at {ti:.3g} s" + (f" over {ni * 1e3:.3g} ms" if ni > 1.5e-3 else "")
-                 for fi, ti, ni in zip(f, t, n, strict=True) if fi * ni != 0.0]  # fmt: skip
-        out.append("; ".join(parts) or "none")
-    return out
+    """One line per scenario of (E, P) pushes: each push's impulse and start, and its length where it is
+    not the seed's 1 ms ("none" where the scenario has no push)."""
+    n = int(np.atleast_2d(np.asarray(pushes.force)).shape[0])
+    return ["; ".join(f"{p.impulse:+.3g} N s at {p.start:.3g} s"
+                      + ("" if np.isclose(p.length, SEED_LENGTH) else f" over {p.length * 1e3:.3g} ms")
+                      for p in pushes_of(pushes, e)) or "none" for e in range(n)]  # fmt: skip
 
 
 def report(log: RunLog, generation: int | None = None, starts: int = 32, seed: int = 0,
@@ -99,7 +98,12 @@ def lines(rep: dict[str, Any]) -> list[str]:
     head = (f"generation {rep['generation']}: {rep['starts']} perturbed starts (seed {rep['seed']}, {rep['start']} "
             f"start, half-widths {rep['noise']}) x {rep['scenarios']} scenario(s) of {rep['duration']:g} s; "
             f"{rep['steps_rule']} steps; logged steps {rep['logged_steps'][:6]}")  # fmt: skip
-    out = [head, f"  {'':10} {'stands':>7}  {'steps median [range]':>22}  {'distance m':>22}  {'speed m/s':>22}"]
+    w = max(10, *(len(f"{name} s{len(rep[name]['per_scenario']) - 1}") for name in ("mjx", "native") if name in rep))
+    out = [
+        head,
+        f"  {'':{w}} {'stands':>7}  {'steps median [range]':>22}  {'distance m':>22}  {'speed m/s':>22}"
+        + ("  pushes" if rep.get("pushes") else ""),
+    ]
     for name in ("mjx", "native"):
         if name not in rep:
             continue
@@ -109,6 +113,6 @@ def lines(rep: dict[str, Any]) -> list[str]:
             (f"s{k}", p, labels[k] if k < len(labels) and isinstance(labels[k], str) else "") for k, p in enumerate(per)
         ]
         for label, a, pushes in rows:
-            out.append(f"  {name + ' ' + label:10} {a['stands']:7.0%}  {s(a['steps'], '{:.0f}'):>22}  "
+            out.append(f"  {name + ' ' + label:{w}} {a['stands']:7.0%}  {s(a['steps'], '{:.0f}'):>22}  "
                        f"{s(a['distance']):>22}  {s(a['speed']):>22}  {pushes}".rstrip())  # fmt: skip
     return out
