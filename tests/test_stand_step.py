@@ -37,7 +37,7 @@ def pushed(request):
     return res
 
 
-def test_the_seed_stands_60_n_s_both_ways_by_a_step_the_push_way(pushed):
+def test_it_stands_60_n_s_both_ways_by_a_step_the_push_way(pushed):
     res = pushed
     assert res.alive.all() and not res.diverged.any()
     off = ~np.all(res.contacts, axis=2)  # (B, F) a foot off the ground

@@ -104,13 +104,13 @@ def lines(rep: dict[str, Any]) -> list[str]:
         f"  {'':{w}} {'stands':>7}  {'steps median [range]':>22}  {'distance m':>22}  {'speed m/s':>22}"
         + ("  pushes" if rep.get("pushes") else ""),
     ]
+    labels = rep.get("pushes") or []  # strings where present (the record's schema)
     for name in ("mjx", "native"):
         if name not in rep:
             continue
         per = rep[name]["per_scenario"]
-        labels = rep.get("pushes") if isinstance(rep.get("pushes"), list) else []
         rows = [("all", rep[name]["all"], "")] + [
-            (f"s{k}", p, labels[k] if k < len(labels) and isinstance(labels[k], str) else "") for k, p in enumerate(per)
+            (f"s{k}", p, labels[k] if k < len(labels) else "") for k, p in enumerate(per)
         ]
         for label, a, pushes in rows:
             out.append(f"  {name + ' ' + label:{w}} {a['stands']:7.0%}  {s(a['steps'], '{:.0f}'):>22}  "
